@@ -1,0 +1,70 @@
+//! What the policy consumes and decides, one value per discrete action:
+//! [`TrajectoryOccupancy`] (from `floe-slam`) and [`Action`] (from `floe-policy`).
+//!
+//! Index `a` in every per-action array is the same action: the `a`-th of the [`ACTIONS`]
+//! angular velocities of the paper's Table 1, in Table 1's order.
+//!
+//! ```
+//! use shared_types::{ACTIONS, Action};
+//!
+//! let mut action = Action::default();
+//! action.q_values = [0.1, 0.9, 0.3, 0.2, 0.0];
+//! action.shield_mask = 1 << 1; // the safety shield vetoed action 1
+//! action.index = 2;
+//! assert!(action.is_masked(1));
+//! assert!(!action.is_masked(2));
+//! assert!(!action.is_masked(ACTIONS)); // out of range is never masked
+//! ```
+
+use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
+
+use crate::header::Header;
+
+/// Number of discrete actions.
+pub const ACTIONS: usize = 5;
+
+/// The occupancy value of each candidate trajectory, split by the paper's voxel labels.
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
+#[type_name("floe::TrajectoryOccupancy::v1")]
+pub struct TrajectoryOccupancy {
+    /// Common header (origin: the scan the grid was updated with).
+    pub header: Header,
+    /// Occupancy of the "Priority" voxels (close to the trajectory) per action.
+    pub priority: [f32; ACTIONS],
+    /// Occupancy of the "Support" voxels (farther from the trajectory) per action.
+    pub support: [f32; ACTIONS],
+}
+
+const _: () =
+    assert!(size_of::<TrajectoryOccupancy>() == 64 && align_of::<TrajectoryOccupancy>() == 8);
+
+/// The policy's decision.
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
+#[type_name("floe::Action::v1")]
+pub struct Action {
+    /// Common header (origin: the scan the decision was based on).
+    pub header: Header,
+    /// The chosen action, `< ACTIONS`.
+    pub index: u32,
+    /// Bit `a` set: action `a` was masked by the safety shield.
+    pub shield_mask: u32,
+    /// Commanded forward velocity, m/s.
+    pub v: f32,
+    /// Commanded angular velocity, rad/s, counter-clockwise positive.
+    pub omega: f32,
+    /// The network's (or table's) Q-value per action.
+    pub q_values: [f32; ACTIONS],
+    /// Always 0 (keeps the layout free of implicit padding).
+    pub _pad: u32,
+}
+
+const _: () = assert!(size_of::<Action>() == 64 && align_of::<Action>() == 8);
+
+impl Action {
+    /// Whether the safety shield masked action `a`.
+    pub fn is_masked(&self, a: usize) -> bool {
+        a < ACTIONS && self.shield_mask & (1 << a) != 0
+    }
+}

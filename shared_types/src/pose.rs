@@ -1,0 +1,63 @@
+//! Planar poses: [`Pose2D`] (ground truth, odometry and the SLAM pose estimate share it) and
+//! the navigation [`Goal`].
+//!
+//! World frame (REP 103): metres, x and y in the plane, `theta` counter-clockwise from the
+//! x axis in radians. `v` and `omega` are the body-frame forward and angular velocities.
+//!
+//! ```
+//! use shared_types::{Goal, Header, Pose2D};
+//!
+//! let pose = Pose2D { x: 1.0, y: 1.0, theta: 0.0, ..Pose2D::default() };
+//! let goal = Goal { header: Header::at(0), x: 11.0, y: 11.0 };
+//! assert!((pose.distance_to(goal.x, goal.y) - 14.142).abs() < 1e-3);
+//! ```
+
+use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
+
+use crate::header::Header;
+
+/// A planar pose with its velocities. Published on three topics
+/// ([`Topic::GroundTruth`](crate::Topic::GroundTruth), [`Topic::Odom`](crate::Topic::Odom),
+/// [`Topic::PoseEstimate`](crate::Topic::PoseEstimate)), so ports for it are opened with an
+/// explicit topic: [`FloeNode::publisher_on()`](crate::FloeNode::publisher_on).
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
+#[type_name("floe::Pose2D::v1")]
+pub struct Pose2D {
+    /// Common header.
+    pub header: Header,
+    /// Position x, metres (world frame).
+    pub x: f64,
+    /// Position y, metres (world frame).
+    pub y: f64,
+    /// Heading, radians, counter-clockwise from the world x axis.
+    pub theta: f64,
+    /// Forward velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s, counter-clockwise positive.
+    pub omega: f64,
+}
+
+const _: () = assert!(size_of::<Pose2D>() == 64 && align_of::<Pose2D>() == 8);
+
+impl Pose2D {
+    /// Euclidean distance from this pose's position to `(x, y)`, metres.
+    pub fn distance_to(&self, x: f64, y: f64) -> f64 {
+        (self.x - x).hypot(self.y - y)
+    }
+}
+
+/// The navigation target, world frame, on [`Topic::Goal`](crate::Topic::Goal).
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
+#[type_name("floe::Goal::v1")]
+pub struct Goal {
+    /// Common header.
+    pub header: Header,
+    /// Target x, metres.
+    pub x: f64,
+    /// Target y, metres.
+    pub y: f64,
+}
+
+const _: () = assert!(size_of::<Goal>() == 40 && align_of::<Goal>() == 8);

@@ -1,0 +1,126 @@
+//! The one QoS table: how every topic's iceoryx2 services are sized.
+//!
+//! Every port of a topic is opened with the same values (`open_or_create` verifies that an
+//! existing service offers at least what is requested), so a process built with an older table
+//! is refused with [`IpcError::IncompatibleQos`](crate::IpcError::IncompatibleQos) instead of
+//! misbehaving.
+//!
+//! Rules behind the numbers:
+//! - `safe_overflow` is on everywhere: a full subscriber buffer drops its *oldest* sample, so a
+//!   slow or stalled inspector tap can never block or slow down a publisher. Subscribers see the
+//!   loss as a gap in `header.seq` ([`Subscriber::missed()`](crate::Subscriber::missed)).
+//! - `max_subscribers` = the stack's own consumers + [`TAPS`] for inspectors, recorders and
+//!   viewers (`floe topic echo/hz/bw`, `floe record`, the viz).
+//! - `max_publishers` = 2 where one process publishes (room for a restarted process while its
+//!   dead predecessor is not yet cleaned up, or a replay), more where several parties may.
+//! - `max_nodes` = publishers + subscribers (a process has one node; this also bounds how many
+//!   processes may hold the service open).
+//! - `history` > 0 only for state-like topics a late joiner must see at once (the goal, the
+//!   e-stop state, the map, the episode status); a history is delivered when the publisher next
+//!   sends or calls [`Publisher::update_connections()`](crate::Publisher::update_connections).
+//! - Each publisher preallocates `max_subscribers * (buffer + borrowed) + history + 2` samples in
+//!   shared memory, which matters only for the 64 KiB grid (about 3.3 MiB per grid publisher).
+//!
+//! ```
+//! use shared_types::{Topic, qos};
+//!
+//! let q = qos(Topic::EStop);
+//! assert!(q.safe_overflow && q.history == 1);
+//! assert!(Topic::all().iter().all(|t| qos(*t).max_subscribers >= 8));
+//! ```
+
+use crate::topics::Topic;
+
+/// Subscriber slots kept free on every topic for inspector taps, recorders and viewers.
+pub const TAPS: usize = 8;
+
+/// The sizing of one topic's services.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Samples a subscriber buffers before the oldest is overwritten.
+    pub subscriber_buffer: usize,
+    /// Samples a subscriber may hold at once (a [`Sample`](crate::Sample) is a borrow).
+    pub max_borrowed: usize,
+    /// Past samples delivered to a subscriber that connects late.
+    pub history: usize,
+    /// Publishers (and notifiers of the paired event service).
+    pub max_publishers: usize,
+    /// Subscribers (and listeners of the paired event service).
+    pub max_subscribers: usize,
+    /// Nodes (processes) that may open the service.
+    pub max_nodes: usize,
+    /// Overwrite the oldest sample instead of blocking the publisher. Always `true`.
+    pub safe_overflow: bool,
+}
+
+impl Qos {
+    const fn new(
+        subscriber_buffer: usize,
+        history: usize,
+        max_publishers: usize,
+        consumers: usize,
+    ) -> Self {
+        let max_subscribers = consumers + TAPS;
+        Self {
+            subscriber_buffer,
+            // `Subscriber::latest()` holds the newest while fetching the next, and a consumer
+            // may keep the previous sample: 3 covers both.
+            max_borrowed: 3,
+            history,
+            max_publishers,
+            max_subscribers,
+            max_nodes: max_publishers + max_subscribers,
+            safe_overflow: true,
+        }
+    }
+}
+
+/// The QoS of `topic`.
+///
+/// | topic | buffer | history | publishers | subscribers | why |
+/// |---|---|---|---|---|---|
+/// | scan | 4 | 0 | 2 | 2 + 8 | slam, policy; realtime consumers want the newest, 4 rides out a hiccup |
+/// | wheel_ticks | 4 | 0 | 2 | 1 + 8 | drive; counts are cumulative, a lost sample loses nothing |
+/// | ground_truth | 4 | 0 | 2 | 2 + 8 | evaluator, viz |
+/// | episode | 8 | 1 | 2 | 2 + 8 | supervisor, evaluator; terminal states must not be overwritten by a slow reader, late joiners see the current episode |
+/// | grid | 2 | 1 | 2 | 2 + 8 | policy, viz; 64 KiB, only the newest matters, late viewers get the current map |
+/// | trajectory_occupancy | 4 | 0 | 2 | 1 + 8 | policy |
+/// | pose_estimate | 4 | 0 | 2 | 1 + 8 | policy |
+/// | odom | 4 | 0 | 2 | 2 + 8 | slam, policy |
+/// | goal | 4 | 1 | 4 | 2 + 8 | policy, slam; set by supervisor, scenario, CLI or viz; late joiners must know the goal |
+/// | action | 4 | 0 | 2 | 1 + 8 | drive |
+/// | wheel_cmd | 4 | 0 | 2 | 1 + 8 | sim |
+/// | estop | 8 | 1 | 4 | 1 + 8 | drive; several sources (CLI, supervisor, viz); engage and release both matter; a restarted drive must see a latched stop |
+pub const fn qos(topic: Topic) -> Qos {
+    match topic {
+        Topic::Scan => Qos::new(4, 0, 2, 2),
+        Topic::WheelTicks => Qos::new(4, 0, 2, 1),
+        Topic::GroundTruth => Qos::new(4, 0, 2, 2),
+        Topic::Episode => Qos::new(8, 1, 2, 2),
+        Topic::Grid => Qos::new(2, 1, 2, 2),
+        Topic::TrajectoryOccupancy => Qos::new(4, 0, 2, 1),
+        Topic::PoseEstimate => Qos::new(4, 0, 2, 1),
+        Topic::Odom => Qos::new(4, 0, 2, 2),
+        Topic::Goal => Qos::new(4, 1, 4, 2),
+        Topic::Action => Qos::new(4, 0, 2, 1),
+        Topic::WheelCommand => Qos::new(4, 0, 2, 1),
+        Topic::EStop => Qos::new(8, 1, 4, 1),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_is_sane() {
+        for t in Topic::all() {
+            let q = qos(*t);
+            assert!(q.safe_overflow, "{t}");
+            assert!(q.max_subscribers >= TAPS + 1, "{t}");
+            assert!(q.history <= q.subscriber_buffer, "{t}");
+            assert!(q.max_borrowed >= 2, "{t}");
+            assert!(q.max_nodes >= q.max_publishers + q.max_subscribers, "{t}");
+        }
+    }
+}

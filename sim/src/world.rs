@@ -1,0 +1,358 @@
+//! The simulated world: the static map (parry2d's `Bvh` over the obstacles), the walking
+//! people, and the robot's base, stepped one control tick at a time.
+//!
+//! `World` is what `floe-sim` drives from wheel commands; `Env` wraps it for training.
+//!
+//! ```
+//! use sim::{scenario::Scenario, world::World, robot::WheelSpeeds, lidar::SCAN_BEAMS};
+//! let scenario = Scenario::load("paper-case1").unwrap();
+//! let mut world = World::new(&scenario, 7);
+//! let mut scan = [0.0f32; SCAN_BEAMS];
+//! world.scan(&mut scan);
+//! // The robot starts at (1, 1) facing the goal; beam 0 looks back at the corner (0, 0).
+//! assert!((scan[0] - 2f32.sqrt()).abs() < 0.05);
+//! world.advance(WheelSpeeds { left: 3.0, right: 3.0 });
+//! assert_eq!(world.tick(), 1);
+//! ```
+
+use parry2d::bounding_volume::Aabb;
+use parry2d::partitioning::{Bvh, BvhBuildStrategy};
+use parry2d::query::{PointQuery, Ray, RayCast};
+use parry2d::shape::Cuboid;
+
+use crate::collision::{rect_disc_distance, rect_rect_distance};
+use crate::geometry::{Pose2, Rect, Vec2};
+use crate::kinematics::{DiffDrive, EncoderTicks};
+use crate::lidar::{SCAN_BEAMS, beam_directions};
+use crate::noise::{Noise, Stream};
+use crate::people::Walker;
+use crate::robot::WheelSpeeds;
+use crate::scenario::Scenario;
+
+/// The static obstacles with a bounding-volume hierarchy for ray casts and proximity.
+#[derive(Clone)]
+pub struct StaticMap {
+    rects: Vec<Rect>,
+    shapes: Vec<(parry2d::math::Pose, Cuboid)>,
+    bvh: Bvh,
+}
+
+impl std::fmt::Debug for StaticMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StaticMap")
+            .field("rects", &self.rects)
+            .finish()
+    }
+}
+
+impl StaticMap {
+    pub fn new(rects: Vec<Rect>) -> Self {
+        let shapes: Vec<_> = rects
+            .iter()
+            .map(|r| (r.pose().to_parry(), Cuboid::new(r.half_extents())))
+            .collect();
+        let aabbs: Vec<Aabb> = shapes.iter().map(|(p, c)| c.aabb(p)).collect();
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &aabbs);
+        Self { rects, shapes, bvh }
+    }
+
+    pub fn rects(&self) -> &[Rect] {
+        &self.rects
+    }
+
+    /// Distance along the unit ray `origin + t dir` to the first obstacle within `max`.
+    pub fn cast_ray(&self, origin: Vec2, dir: Vec2, max: f32) -> Option<f32> {
+        if self.shapes.is_empty() {
+            return None;
+        }
+        let ray = Ray::new(origin, dir);
+        self.bvh
+            .cast_ray(&ray, max, |leaf, best| {
+                let (pose, cuboid) = &self.shapes[leaf as usize];
+                cuboid.cast_ray(pose, &ray, best, true)
+            })
+            .map(|(_, t)| t)
+    }
+
+    /// Whether a footprint overlaps or touches any obstacle.
+    pub fn collides(&self, body: &Rect) -> bool {
+        self.clearance(body, 1.0) <= 0.0
+    }
+
+    /// Distance from a footprint to the nearest obstacle, or `max` if none is nearer.
+    pub fn clearance(&self, body: &Rect, max: f32) -> f32 {
+        // A point-to-box distance minus the body's enclosing radius never exceeds the true
+        // separation, so it is a valid lower bound for the best-first search.
+        let reach = body.half_extents().length();
+        let best = self.bvh.find_best(
+            max + reach + 1e-3,
+            |node, _| (node.aabb().distance_to_local_point(body.center, true) - reach).max(0.0),
+            |leaf, _| Some(rect_rect_distance(body, &self.rects[leaf as usize])),
+        );
+        best.map_or(max, |(_, d)| d.min(max))
+    }
+}
+
+/// Proximity up to which clearance is measured exactly, metres.
+pub const CLEARANCE_HORIZON: f32 = 12.0;
+
+/// The whole simulated world at one tick.
+#[derive(Debug, Clone)]
+pub struct World {
+    scenario: Scenario,
+    map: StaticMap,
+    people: Vec<Walker>,
+    base: DiffDrive,
+    noise: Noise,
+    tick: u64,
+    directions: [(f32, f32); SCAN_BEAMS],
+}
+
+impl World {
+    /// The world of `scenario` at tick 0 of the episode with `seed`.
+    pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        let mut w = Self {
+            scenario: scenario.clone(),
+            map: StaticMap::new(scenario.solid_rects()),
+            people: Vec::new(),
+            base: DiffDrive::new(scenario.start),
+            noise: Noise::new(seed),
+            tick: 0,
+            directions: beam_directions(),
+        };
+        w.reset(seed);
+        w
+    }
+
+    /// Back to tick 0 with a new seed (people's phases, noise and slip follow the seed).
+    pub fn reset(&mut self, seed: u64) {
+        self.noise = Noise::new(seed);
+        self.tick = 0;
+        self.base = DiffDrive::new(self.scenario.start);
+        let noise = self.noise;
+        self.people = self
+            .scenario
+            .people
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let phase = p
+                    .start_phase
+                    .unwrap_or_else(|| noise.uniform(Stream::People, 0, i as u64));
+                Walker::new(p, phase)
+            })
+            .collect();
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    pub fn map(&self) -> &StaticMap {
+        &self.map
+    }
+
+    pub fn people(&self) -> &[Walker] {
+        &self.people
+    }
+
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    pub fn noise(&self) -> &Noise {
+        &self.noise
+    }
+
+    /// Simulated time since the episode started, seconds.
+    pub fn sim_time(&self) -> f64 {
+        self.tick as f64 * self.scenario.dt as f64
+    }
+
+    /// Ground-truth pose.
+    pub fn pose(&self) -> Pose2 {
+        self.base.pose
+    }
+
+    /// Ground-truth body twist (v, omega).
+    pub fn twist(&self) -> (f32, f32) {
+        self.base.twist
+    }
+
+    /// Cumulative encoder counts.
+    pub fn encoder_ticks(&self) -> EncoderTicks {
+        self.base.ticks(&self.scenario.robot)
+    }
+
+    /// The robot's footprint rectangle at its true pose.
+    pub fn footprint(&self) -> Rect {
+        let p = self.base.pose;
+        Rect {
+            center: p.position(),
+            size: Vec2::new(self.scenario.robot.length, self.scenario.robot.width),
+            yaw: p.theta,
+        }
+    }
+
+    /// Advances one control tick: the base under `cmd`, then the people.
+    pub fn advance(&mut self, cmd: WheelSpeeds) {
+        let dt = self.scenario.dt;
+        self.base
+            .advance(&self.scenario.robot, cmd, dt, &self.noise, self.tick);
+        let body = self.footprint();
+        for p in &mut self.people {
+            p.walk(dt, Some(&body));
+        }
+        self.tick += 1;
+    }
+
+    /// The true distance along beam `i`, if anything is within range.
+    fn beam_truth(&self, i: usize) -> Option<f32> {
+        let pose = self.base.pose;
+        let (s, c) = pose.theta.sin_cos();
+        let (lx, ly) = self.directions[i];
+        let dir = Vec2::new(c * lx - s * ly, s * lx + c * ly);
+        let origin = pose.position();
+        let max = self.scenario.lidar.range_max;
+        let mut best = self.map.cast_ray(origin, dir, max);
+        for p in &self.people {
+            if let Some(t) = p.cast_ray(origin, dir, best.unwrap_or(max)) {
+                best = Some(best.map_or(t, |b| b.min(t)));
+            }
+        }
+        best
+    }
+
+    /// The reading of beam `i` at this tick, noise included (see `lidar` for conventions).
+    pub fn beam(&self, i: usize) -> f32 {
+        let n = self.noise.gaussian(Stream::Lidar, self.tick, i as u64);
+        self.scenario.lidar.reading(self.beam_truth(i), n)
+    }
+
+    /// The full 360-beam scan at this tick.
+    pub fn scan(&self, out: &mut [f32; SCAN_BEAMS]) {
+        for (i, r) in out.iter_mut().enumerate() {
+            *r = self.beam(i);
+        }
+    }
+
+    /// Whether the footprint overlaps a wall, block or person.
+    pub fn in_collision(&self) -> bool {
+        self.clearance() <= 0.0
+    }
+
+    /// Distance from the footprint to the nearest wall, block or person (capped at 12 m).
+    pub fn clearance(&self) -> f32 {
+        let body = self.footprint();
+        let mut c = self.map.clearance(&body, CLEARANCE_HORIZON);
+        for p in &self.people {
+            c = c.min(rect_disc_distance(&body, p.position(), p.radius));
+        }
+        c
+    }
+
+    /// Distance from the robot's centre to the goal.
+    pub fn distance_to_goal(&self) -> f32 {
+        self.base.pose.distance_to(self.scenario.goal)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn open_room() -> Scenario {
+        Scenario::from_toml_str(
+            "room.toml",
+            r#"
+name = "room"
+[world]
+size = [10.0, 6.0]
+[start]
+position = [2.0, 3.0]
+[goal]
+position = [8.0, 3.0]
+[[obstacle]]
+center = [6.0, 3.0]
+size = [1.0, 2.0]
+[lidar]
+noise_std = 0.0
+"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn rays_hit_hand_computed_distances() {
+        let world = World::new(&open_room(), 0);
+        // Robot at (2, 3) facing +x. Beam 180 (ahead) hits the block's face at x = 5.5.
+        assert!((world.beam(180) - 3.5).abs() < 1e-5, "{}", world.beam(180));
+        // Beam 0 (behind) hits the west wall's inner face at x = 0.
+        assert!((world.beam(0) - 2.0).abs() < 1e-5);
+        // Beam 270 (left, +y) hits the north wall at y = 6; beam 90 the south wall at y = 0.
+        assert!((world.beam(270) - 3.0).abs() < 1e-5);
+        assert!((world.beam(90) - 3.0).abs() < 1e-5);
+        // Beam 225 (45 degrees left): the block's corner region. From (2,3) along (1,1)/sqrt2
+        // the ray meets y = 6 at x = 5 before reaching the block (which spans y 2..4 up to x 5.5).
+        assert!(
+            (world.beam(225) - 3.0 * 2f32.sqrt()).abs() < 1e-4,
+            "{}",
+            world.beam(225)
+        );
+    }
+
+    #[test]
+    fn out_of_range_is_infinity() {
+        let mut s = open_room();
+        s.lidar.range_max = 1.0;
+        let world = World::new(&s, 0);
+        assert_eq!(world.beam(180), f32::INFINITY);
+    }
+
+    #[test]
+    fn clearance_and_collision_match_geometry() {
+        let world = World::new(&open_room(), 0);
+        // Footprint spans x 1.65..2.35, y 2.75..3.25: the west wall (x = 0) is nearest.
+        assert!(
+            (world.clearance() - 1.65).abs() < 1e-4,
+            "{}",
+            world.clearance()
+        );
+        let map = world.map();
+        let touching = Rect {
+            center: Vec2::new(5.5 - 0.35, 3.0),
+            size: Vec2::new(0.7, 0.5),
+            yaw: 0.0,
+        };
+        assert!(map.collides(&touching));
+        let clear = Rect {
+            center: Vec2::new(5.5 - 0.36, 3.0),
+            size: Vec2::new(0.7, 0.5),
+            yaw: 0.0,
+        };
+        assert!(!map.collides(&clear));
+        assert!((map.clearance(&clear, 12.0) - 0.01).abs() < 1e-4);
+    }
+
+    #[test]
+    fn same_seed_same_scans() {
+        let s = Scenario::load("paper-case1").unwrap();
+        let run = |seed| {
+            let mut w = World::new(&s, seed);
+            let mut scan = [0.0; SCAN_BEAMS];
+            let mut acc = Vec::new();
+            for _ in 0..30 {
+                w.advance(WheelSpeeds {
+                    left: 3.0,
+                    right: 2.5,
+                });
+                w.scan(&mut scan);
+                acc.extend(scan.iter().map(|r| r.to_bits()));
+                acc.push(w.pose().x.to_bits());
+            }
+            acc
+        };
+        assert_eq!(run(5), run(5));
+        assert_ne!(run(5), run(6));
+    }
+}
