@@ -40,6 +40,9 @@
 //! # }
 //! ```
 
+/// The iceoryx2 crate floe is built on, so that every crate uses the same version.
+pub use iceoryx2;
+
 pub mod drive;
 pub mod episode;
 pub mod grid;
