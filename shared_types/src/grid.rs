@@ -169,14 +169,14 @@ mod tests {
         let mut g = OccupancyGrid::new_boxed();
         assert!(g.cells.iter().all(|c| *c == 0));
         assert_eq!(g.cell(0, 0), None, "a zeroed grid has no extent yet");
-        g.set_geometry(0.1, 0.0, 0.0);
+        g.set_geometry(0.125, 0.0, 0.0);
         *g.cell_mut(3, 2).unwrap() = -5;
         assert_eq!(g.cells[2 * GRID_W + 3], -5);
-        assert_eq!(g.world_to_cell(0.35, 0.25), Some((3, 2)));
+        assert_eq!(g.world_to_cell(0.4375, 0.3125), Some((3, 2)));
         assert_eq!(g.world_to_cell(-0.01, 0.0), None);
-        assert_eq!(g.world_to_cell(25.6, 0.0), None);
-        let (cx, cy) = g.cell_center(3, 2);
-        assert!((cx - 0.35).abs() < 1e-9 && (cy - 0.25).abs() < 1e-9);
+        assert_eq!(g.world_to_cell(32.0, 0.0), None);
+        assert_eq!(g.world_to_cell(31.99, 31.99), Some((255, 255)));
+        assert_eq!(g.cell_center(3, 2), (0.4375, 0.3125));
     }
 
     #[test]

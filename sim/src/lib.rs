@@ -34,4 +34,5 @@ pub mod random_world;
 pub mod reward;
 pub mod robot;
 pub mod scenario;
+pub mod trajectory;
 pub mod world;
