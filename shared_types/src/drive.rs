@@ -4,7 +4,7 @@
 //! ```
 //! use shared_types::{EStop, Header, TICKS_PER_REV, WheelCommand, WheelTicks};
 //!
-//! let ticks = WheelTicks { header: Header::at(0), left_ticks: 600, right_ticks: -1200 };
+//! let ticks = WheelTicks { header: Header::at(0), left_ticks: 600, right_ticks: -1200, ..Default::default() };
 //! assert_eq!(ticks.left_ticks as f64 / TICKS_PER_REV as f64, 0.5); // half a revolution
 //!
 //! let stop = EStop::engage(Header::at(1));
@@ -35,9 +35,16 @@ pub struct WheelTicks {
     pub left_ticks: i64,
     /// Right wheel, ticks since start.
     pub right_ticks: i64,
+    /// The simulator's tick that produced these counts: with `dt_s`, the active clock
+    /// (simulated time `tick * dt_s`) that `floe-drive`'s watchdog runs on.
+    pub tick: u64,
+    /// The control period, seconds (the drive's limiter steps by exactly this in lockstep).
+    pub dt_s: f32,
+    /// Explicit padding.
+    pub _pad: u32,
 }
 
-const _: () = assert!(size_of::<WheelTicks>() == 40 && align_of::<WheelTicks>() == 8);
+const _: () = assert!(size_of::<WheelTicks>() == 56 && align_of::<WheelTicks>() == 8);
 
 /// Wheel speed set-points after `floe-drive`'s speed and acceleration limits, on
 /// [`Topic::WheelCommand`](crate::Topic::WheelCommand).

@@ -332,7 +332,8 @@ pub struct FloeNodeBuilder {
 }
 
 impl FloeNodeBuilder {
-    /// The namespace of the ports this node opens. Unset: [`Namespace::from_arg_or_env(None)`]
+    /// The namespace of the ports this node opens. Unset:
+    /// [`Namespace::from_arg_or_env(None)`](Namespace::from_arg_or_env)
     /// (`$FLOE_NS`, else `default`).
     pub fn namespace(mut self, ns: Namespace) -> Self {
         self.namespace = Some(ns);
@@ -345,8 +346,9 @@ impl FloeNodeBuilder {
         self
     }
 
-    /// Whether iceoryx2 registers `SIGINT`/`SIGTERM` handlers (used by [`FloeNode::waitset()`]
-    /// and blocking waits to return on Ctrl-C). Default: handled.
+    /// How the node's [`FloeNode::waitset()`]s (and `Node::wait`) treat `SIGINT`/`SIGTERM`:
+    /// by default iceoryx2 registers handlers and reports the signal as a wait result;
+    /// `Disabled` leaves signals to the process (e.g. to the `ctrlc` crate).
     pub fn signal_handling(mut self, mode: SignalHandlingMode) -> Self {
         self.signal_handling = mode;
         self
@@ -447,7 +449,15 @@ impl FloeNode {
     /// A publisher of `T` on its topic in this node's namespace.
     ///
     /// Types that serve several topics ([`Pose2D`](crate::Pose2D)) do not compile here; use
-    /// [`FloeNode::publisher_on()`].
+    /// [`FloeNode::publisher_on()`]:
+    ///
+    /// ```compile_fail
+    /// # fn main() -> Result<(), shared_types::IpcError> {
+    /// let node = shared_types::FloeNode::builder("doc").create()?;
+    /// let odom = node.publisher::<shared_types::Pose2D>()?; // which of three topics?
+    /// # Ok(())
+    /// # }
+    /// ```
     pub fn publisher<T: TopicSample>(&self) -> Result<Publisher<T>, IpcError> {
         let topic = const { own_topic::<T>() };
         self.publisher_at(self.path(topic))

@@ -83,7 +83,7 @@ impl Qos {
 /// | wheel_ticks | 4 | 0 | 2 | 1 + 8 | drive; counts are cumulative, a lost sample loses nothing |
 /// | ground_truth | 4 | 0 | 2 | 2 + 8 | evaluator, viz |
 /// | episode | 8 | 1 | 2 | 2 + 8 | supervisor, evaluator; terminal states must not be overwritten by a slow reader, late joiners see the current episode |
-/// | grid | 2 | 1 | 2 | 2 + 8 | policy, viz; 64 KiB, only the newest matters, late viewers get the current map |
+/// | grid | 2 | 1 | 2 | 2 + 8 | viz, `floe map`; 64 KiB, only the newest matters, late viewers get the current map |
 /// | trajectory_occupancy | 4 | 0 | 2 | 1 + 8 | policy |
 /// | pose_estimate | 4 | 0 | 2 | 1 + 8 | policy |
 /// | odom | 4 | 0 | 2 | 2 + 8 | slam, policy |
@@ -117,7 +117,7 @@ mod tests {
         for t in Topic::all() {
             let q = qos(*t);
             assert!(q.safe_overflow, "{t}");
-            assert!(q.max_subscribers >= TAPS + 1, "{t}");
+            assert!(q.max_subscribers > TAPS, "{t}");
             assert!(q.history <= q.subscriber_buffer, "{t}");
             assert!(q.max_borrowed >= 2, "{t}");
             assert!(q.max_nodes >= q.max_publishers + q.max_subscribers, "{t}");

@@ -84,6 +84,8 @@ impl Fixture for WheelTicks {
         self.header = header(k);
         self.left_ticks = 1_200 * k as i64 + 5;
         self.right_ticks = -7 * k as i64;
+        self.tick = 3 * k;
+        self.dt_s = 0.1;
     }
 }
 
@@ -772,4 +774,56 @@ fn dead_nodes_are_cleaned_up() {
     let left = leftovers_besides_node_counter(&domain);
     assert!(left.is_empty(), "left behind: {left:?}");
     assert!(files_with_prefix(&domain).is_empty());
+}
+
+#[test]
+fn a_late_subscriber_gets_the_history_once_the_publisher_updates() {
+    let node = node(unique_ns("hist"));
+    let publisher = node.publisher::<Goal>().unwrap();
+    publisher
+        .publish_with(|g| g.fill(k_of(Topic::Goal)))
+        .unwrap();
+
+    // history is pushed by the publisher: on its next send or update_connections()
+    let late = node.subscriber::<Goal>().unwrap();
+    assert!(late.receive().unwrap().is_none());
+    publisher.update_connections().unwrap();
+    assert_eq!(
+        *late.receive().unwrap().unwrap(),
+        expected::<Goal>(Topic::Goal, 1)
+    );
+    assert_eq!(qos(Topic::Goal).history, 1);
+}
+
+#[test]
+fn a_waitset_waits_on_several_topics() {
+    use shared_types::iceoryx2::prelude::WaitSetAttachmentId;
+
+    let node = node(unique_ns("ws"));
+    let scans = node.listener::<LaserScan>().unwrap();
+    let estops = node.listener::<EStop>().unwrap();
+    let estop_sub = node.subscriber::<EStop>().unwrap();
+    let publisher = node.publisher::<EStop>().unwrap();
+
+    let waitset = node.waitset().unwrap();
+    let scan_guard = waitset.attach_notification(scans.as_iox()).unwrap();
+    let estop_guard = waitset.attach_notification(estops.as_iox()).unwrap();
+
+    publisher.publish(&EStop::release(Header::now())).unwrap();
+    let mut woke = Vec::new();
+    waitset
+        .wait_and_process_once_with_timeout(
+            |id: WaitSetAttachmentId<Ipc>| {
+                woke.push((
+                    id.has_event_from(&scan_guard),
+                    id.has_event_from(&estop_guard),
+                ));
+                CallbackProgression::Continue
+            },
+            WAIT,
+        )
+        .unwrap();
+    assert_eq!(woke, [(false, true)]);
+    assert!(estops.try_wait().unwrap() > 0);
+    assert!(!estop_sub.receive().unwrap().unwrap().is_engaged());
 }
