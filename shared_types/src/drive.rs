@@ -26,7 +26,7 @@ pub const TICKS_PER_REV: i64 = 1200;
 /// [`Topic::WheelTicks`](crate::Topic::WheelTicks). Cumulative, so a lost sample loses no
 /// distance.
 #[repr(C)]
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::WheelTicks::v1")]
 pub struct WheelTicks {
     /// Common header.
@@ -40,8 +40,8 @@ pub struct WheelTicks {
     pub tick: u64,
     /// The control period, seconds (the drive's limiter steps by exactly this in lockstep).
     pub dt_s: f32,
-    /// Explicit padding.
-    pub _pad: u32,
+    /// The episode these counts belong to (a new episode re-initialises odometry).
+    pub episode: u32,
 }
 
 const _: () = assert!(size_of::<WheelTicks>() == 56 && align_of::<WheelTicks>() == 8);

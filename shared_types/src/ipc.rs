@@ -607,6 +607,16 @@ impl FloeNode {
         Ok(found)
     }
 
+    /// Live publisher and subscriber counts of `topic` in this node's namespace; `None` while
+    /// the service does not exist (or carries a type this build does not know). It opens the
+    /// service briefly: for start-up readiness checks, not for a per-tick loop.
+    pub fn port_counts(&self, topic: Topic) -> Option<PortCounts> {
+        topic.visit(CountPorts {
+            node: self,
+            path: self.path(topic),
+        })
+    }
+
     fn path(&self, topic: Topic) -> ServicePath {
         ServicePath {
             ns: self.namespace,

@@ -51,6 +51,7 @@ pub mod ipc;
 pub mod policy;
 pub mod pose;
 pub mod qos;
+pub mod runtime;
 pub mod scan;
 pub mod topics;
 

@@ -105,6 +105,12 @@ impl Drive {
         self.odometry.update(&self.robot, ticks)
     }
 
+    /// Restarts dead reckoning at `start` (a new episode: the initial pose is given, as
+    /// `initialpose` is in ROS). The wheel command state is kept.
+    pub fn reset_odometry(&mut self, start: Pose2) {
+        self.odometry = Odometry::new(start);
+    }
+
     pub fn odometry(&self) -> &Odometry {
         &self.odometry
     }

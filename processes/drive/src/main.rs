@@ -1,0 +1,182 @@
+//! `floe-drive`: action -> wheel commands (limits, watchdog, e-stop); odometry from ticks.
+//!
+//! Subscribes `wheel_ticks`, `ground_truth` (only to take the initial pose of each
+//! episode), `action`, `estop`; publishes `odom` and `wheel_cmd`. Its clock is the
+//! simulator's (tick x dt from `wheel_ticks`), so the watchdog's 0.5 s are simulated
+//! seconds in both clock modes.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use floe_drive::{Drive, DriveConfig, DriveOutput};
+use shared_types::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode};
+use shared_types::runtime::{Shutdown, WaitMode};
+use shared_types::{
+    Action, EStop, FloeNode, Header, IpcError, Namespace, Pose2D, Topic, WheelCommand, WheelTicks,
+    monotonic_ns,
+};
+use sim::geometry::Pose2;
+use sim::kinematics::EncoderTicks;
+use sim::scenario::Scenario;
+
+#[derive(Parser, Debug)]
+#[command(name = "floe-drive", version, about = "The motor drive as a floe process")]
+struct Args {
+    /// Topic namespace (default: $FLOE_NS, else "default").
+    #[arg(long)]
+    ns: Option<String>,
+    /// The scenario whose robot parameters (limits, geometry) the drive uses.
+    #[arg(long, default_value = "paper-case1")]
+    scenario: String,
+    /// Ramp the wheels to zero when no fresh action came for this long (simulated s).
+    #[arg(long, default_value_t = 0.5)]
+    watchdog_timeout: f64,
+    /// Poll (yielding) instead of sleeping on events.
+    #[arg(long)]
+    busy_poll: bool,
+}
+
+struct State {
+    drive: Drive,
+    episode: Option<u32>,
+    now_s: f64,
+    dt_s: f32,
+    last_cmd_s: f64,
+}
+
+fn publish_cmd(
+    pubs: &shared_types::Publisher<WheelCommand>,
+    cause: &Header,
+    out: DriveOutput,
+) -> Result<usize, IpcError> {
+    pubs.publish_with(|c| {
+        c.header = Header::caused_by(monotonic_ns(), cause);
+        c.left_rad_s = out.wheels.left;
+        c.right_rad_s = out.wheels.right;
+        c.flags = out.flags();
+    })
+}
+
+fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
+    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    if !(args.watchdog_timeout.is_finite() && args.watchdog_timeout > 0.0) {
+        return Err(format!("--watchdog-timeout must be positive, got {}", args.watchdog_timeout));
+    }
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    let node = FloeNode::builder("floe-drive")
+        .namespace(ns)
+        .signal_handling(SignalHandlingMode::Disabled)
+        .create()
+        .map_err(|e| e.to_string())?;
+    let ipc = |e: IpcError| e.to_string();
+    // Subscribers before publishers: once our publishers exist, the sim may start.
+    let ticks = node.subscriber::<WheelTicks>().map_err(ipc)?;
+    let truth = node.subscriber_on::<Pose2D>(Topic::GroundTruth).map_err(ipc)?;
+    let actions = node.subscriber::<Action>().map_err(ipc)?;
+    let estops = node.subscriber::<EStop>().map_err(ipc)?;
+    let l_ticks = node.listener::<WheelTicks>().map_err(ipc)?;
+    let l_actions = node.listener::<Action>().map_err(ipc)?;
+    let l_estop = node.listener::<EStop>().map_err(ipc)?;
+    let odom = node.publisher_on::<Pose2D>(Topic::Odom).map_err(ipc)?;
+    let cmds = node.publisher::<WheelCommand>().map_err(ipc)?;
+
+    let config = DriveConfig { watchdog_timeout_s: args.watchdog_timeout };
+    let mut st = State {
+        drive: Drive::new(scenario.robot, config, scenario.start),
+        episode: None,
+        now_s: 0.0,
+        dt_s: scenario.dt,
+        last_cmd_s: f64::NEG_INFINITY,
+    };
+    let mode = WaitMode::from_busy_poll(args.busy_poll);
+    let waitset = node.waitset().map_err(ipc)?;
+    let _guards = if mode == WaitMode::Event {
+        Some((
+            waitset.attach_notification(l_ticks.as_iox()).map_err(|e| format!("{e:?}"))?,
+            waitset.attach_notification(l_actions.as_iox()).map_err(|e| format!("{e:?}"))?,
+            waitset.attach_notification(l_estop.as_iox()).map_err(|e| format!("{e:?}"))?,
+        ))
+    } else {
+        None
+    };
+
+    while !shutdown.requested() {
+        match mode {
+            WaitMode::Event => {
+                waitset
+                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(100))
+                    .map_err(|e| format!("waiting on wheel_ticks/action/estop failed: {e:?}"))?;
+                // The WaitSet only says something arrived; consume the notifications.
+                for l in [&l_ticks, &l_actions, &l_estop] {
+                    l.try_wait().map_err(ipc)?;
+                }
+            }
+            WaitMode::BusyPoll => std::thread::yield_now(),
+        }
+        while let Some(e) = estops.receive().map_err(ipc)? {
+            st.drive.on_estop(e.is_engaged());
+            let out = st.drive.step(st.now_s, 0.0);
+            // Not caused by a scan: a chain of its own, which lockstep does not mistake
+            // for the tick's command.
+            publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
+        }
+        while let Some(t) = ticks.receive().map_err(ipc)? {
+            if st.episode != Some(t.episode) {
+                // New episode: the initial pose is the simulator's pose at its first tick
+                // (published just before the ticks).
+                let mut start = None;
+                while let Some(p) = truth.receive().map_err(ipc)? {
+                    if p.header.origin_stamp_ns == t.header.origin_stamp_ns {
+                        start = Some(Pose2::new(p.x as f32, p.y as f32, p.theta as f32));
+                    }
+                }
+                st.drive.reset_odometry(start.unwrap_or(scenario.start));
+                st.episode = Some(t.episode);
+            } else {
+                while truth.receive().map_err(ipc)?.is_some() {}
+            }
+            st.now_s = t.tick as f64 * t.dt_s as f64;
+            st.dt_s = t.dt_s;
+            st.drive.on_ticks(EncoderTicks { left: t.left_ticks, right: t.right_ticks });
+            let (ds, dtheta) = st.drive.odometry().delta;
+            let (x, y, theta) = st.drive.odometry().pose_f64();
+            let dt = t.dt_s.max(f32::MIN_POSITIVE) as f64;
+            odom.publish_with(|o| {
+                o.header = Header::caused_by(monotonic_ns(), &t.header);
+                o.x = x;
+                o.y = y;
+                o.theta = theta;
+                o.v = ds / dt;
+                o.omega = dtheta / dt;
+            })
+            .map_err(ipc)?;
+            // Watchdog: with no fresh action, keep commanding (ramping to zero) once a tick,
+            // on a chain of its own (lockstep waits for the command caused by the scan).
+            if st.drive.watchdog_expired(st.now_s) && st.now_s - st.last_cmd_s >= st.dt_s as f64 * 0.999 {
+                let out = st.drive.step(st.now_s, st.dt_s);
+                publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
+                st.last_cmd_s = st.now_s;
+            }
+        }
+        while let Some(a) = actions.receive().map_err(ipc)? {
+            st.drive.on_action(st.now_s, a.v, a.omega);
+            let out = st.drive.step(st.now_s, st.dt_s);
+            publish_cmd(&cmds, &a.header, out).map_err(ipc)?;
+            st.last_cmd_s = st.now_s;
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let shutdown = Shutdown::install();
+    match run(&args, &shutdown) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("floe-drive: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,120 @@
+//! What every floe process loop shares: the clock mode, the waiting strategy, and a
+//! shutdown flag set by SIGINT/SIGTERM.
+//!
+//! Waiting is event-driven by default: [`Waiter::wait`] sleeps on an iceoryx2 [`Listener`]
+//! (no allocation, woken by the publisher's notify). `--busy-poll` instead yields the CPU
+//! once and returns, for the lowest latency: spinning without yielding collapses when
+//! more processes than cores spin.
+//!
+//! ```
+//! use shared_types::runtime::{ClockMode, WaitMode};
+//! assert_eq!("lockstep".parse::<ClockMode>().unwrap(), ClockMode::Lockstep);
+//! assert!("sometimes".parse::<ClockMode>().is_err());
+//! assert_eq!(WaitMode::from_busy_poll(true), WaitMode::BusyPoll);
+//! ```
+
+use core::time::Duration;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::ipc::{IpcError, Listener};
+
+/// How simulated time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockMode {
+    /// The wall clock (times a speed factor).
+    Realtime,
+    /// Tick k+1 only after the wheel command caused by tick k arrived.
+    Lockstep,
+}
+
+impl core::str::FromStr for ClockMode {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "realtime" => Ok(Self::Realtime),
+            "lockstep" => Ok(Self::Lockstep),
+            other => Err(format!("unknown clock {other:?}: use realtime or lockstep")),
+        }
+    }
+}
+
+impl core::fmt::Display for ClockMode {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::Realtime => "realtime",
+            Self::Lockstep => "lockstep",
+        })
+    }
+}
+
+/// How a process waits for its inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitMode {
+    /// Sleep on the topic's event until a publisher notifies.
+    Event,
+    /// Poll, yielding the CPU between polls.
+    BusyPoll,
+}
+
+impl WaitMode {
+    pub fn from_busy_poll(busy: bool) -> Self {
+        if busy { Self::BusyPoll } else { Self::Event }
+    }
+}
+
+/// Waits for new samples on one topic.
+#[derive(Debug)]
+pub struct Waiter {
+    listener: Listener,
+    mode: WaitMode,
+}
+
+impl Waiter {
+    pub fn new(listener: Listener, mode: WaitMode) -> Self {
+        Self { listener, mode }
+    }
+
+    /// Waits up to `timeout` for a notification (event mode), or yields once (busy-poll).
+    /// The caller then polls its subscriber; either way nothing is allocated.
+    pub fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
+        match self.mode {
+            WaitMode::Event => self.listener.timed_wait(timeout).map(|_| ()),
+            WaitMode::BusyPoll => {
+                // Drain stale notifications so the event queue does not fill.
+                self.listener.try_wait()?;
+                std::thread::yield_now();
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Set when the process is asked to stop (SIGINT or SIGTERM).
+#[derive(Debug, Clone)]
+pub struct Shutdown(Arc<AtomicBool>);
+
+impl Shutdown {
+    /// Installs the SIGINT/SIGTERM handler. A second installation in one process (tests)
+    /// keeps the first handler and returns a flag that is never set by signals.
+    pub fn install() -> Self {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
+        Self(flag)
+    }
+
+    /// A flag no signal sets (for tests and in-process use).
+    pub fn manual() -> Self {
+        Self(Arc::new(AtomicBool::new(false)))
+    }
+
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    pub fn request(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
