@@ -43,6 +43,7 @@
 /// The iceoryx2 crate floe is built on, so that every crate uses the same version.
 pub use iceoryx2;
 
+pub mod alloc_count;
 pub mod drive;
 pub mod episode;
 pub mod grid;

@@ -77,10 +77,14 @@ impl Waiter {
     }
 
     /// Waits up to `timeout` for a notification (event mode), or yields once (busy-poll).
-    /// The caller then polls its subscriber; either way nothing is allocated.
+    /// The caller then polls its subscriber; either way nothing is allocated. A wait cut
+    /// short by a signal is no error: the caller checks its [`Shutdown`] flag next.
     pub fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
         match self.mode {
-            WaitMode::Event => self.listener.timed_wait(timeout).map(|_| ()),
+            WaitMode::Event => match self.listener.timed_wait(timeout) {
+                Ok(_) | Err(IpcError::Interrupted { .. }) => Ok(()),
+                Err(e) => Err(e),
+            },
             WaitMode::BusyPoll => {
                 // Drain stale notifications so the event queue does not fill.
                 self.listener.try_wait()?;

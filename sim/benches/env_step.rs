@@ -53,7 +53,10 @@ fn bare_rays_24(bencher: Bencher) {
         let mut acc = 0.0f32;
         for &i in &POLICY_BEAMS {
             let a = th + beam_angle(i);
-            acc += world.map().cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0).unwrap_or(12.0);
+            acc += world
+                .map()
+                .cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0)
+                .unwrap_or(12.0);
         }
         acc
     });
@@ -80,7 +83,10 @@ fn bare_rays_360(bencher: Bencher) {
         let mut acc = 0.0f32;
         for i in 0..SCAN_BEAMS {
             let a = th + beam_angle(i);
-            acc += world.map().cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0).unwrap_or(12.0);
+            acc += world
+                .map()
+                .cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0)
+                .unwrap_or(12.0);
         }
         acc
     });

@@ -57,6 +57,10 @@ impl Trajectories {
     /// A robot-frame sample placed in the world at `pose`.
     pub fn to_world(pose: Pose2, sample: Pose2) -> Pose2 {
         let p = pose.transform_point(sample.position());
-        Pose2::new(p.x, p.y, crate::geometry::wrap_angle(pose.theta + sample.theta))
+        Pose2::new(
+            p.x,
+            p.y,
+            crate::geometry::wrap_angle(pose.theta + sample.theta),
+        )
     }
 }

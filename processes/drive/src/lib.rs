@@ -62,6 +62,7 @@ pub struct Drive {
     target: WheelSpeeds,
     sent: WheelSpeeds,
     last_action_s: Option<f64>,
+    last_command_s: f64,
     estop: bool,
     odometry: Odometry,
 }
@@ -74,6 +75,7 @@ impl Drive {
             target: WheelSpeeds::ZERO,
             sent: WheelSpeeds::ZERO,
             last_action_s: None,
+            last_command_s: f64::NEG_INFINITY,
             estop: false,
             odometry: Odometry::new(start),
         }
@@ -105,10 +107,14 @@ impl Drive {
         self.odometry.update(&self.robot, ticks)
     }
 
-    /// Restarts dead reckoning at `start` (a new episode: the initial pose is given, as
-    /// `initialpose` is in ROS). The wheel command state is kept.
-    pub fn reset_odometry(&mut self, start: Pose2) {
-        self.odometry = Odometry::new(start);
+    /// A new episode: dead reckoning restarts at `start` (the initial pose is given, as
+    /// `initialpose` is in ROS), the wheels start from rest and no action is pending. A
+    /// latched e-stop stays latched.
+    pub fn start_episode(&mut self, start: Pose2) {
+        *self = Self {
+            estop: self.estop,
+            ..Self::new(self.robot, self.config, start)
+        };
     }
 
     pub fn odometry(&self) -> &Odometry {
@@ -119,6 +125,24 @@ impl Drive {
     pub fn watchdog_expired(&self, now_s: f64) -> bool {
         self.last_action_s
             .is_none_or(|t| now_s - t > self.config.watchdog_timeout_s)
+    }
+
+    /// A fresh action at `now_s` and the command it gives at once (one control period `dt_s`).
+    pub fn command_for_action(&mut self, now_s: f64, v: f32, omega: f32, dt_s: f32) -> DriveOutput {
+        self.on_action(now_s, v, omega);
+        self.last_command_s = now_s;
+        self.step(now_s, dt_s)
+    }
+
+    /// Called on every encoder sample at `now_s`: while the watchdog holds the wheels, the
+    /// command to send this period (ramping to zero), at most once per `dt_s`; else `None`.
+    pub fn watchdog_command(&mut self, now_s: f64, dt_s: f32) -> Option<DriveOutput> {
+        if self.watchdog_expired(now_s) && now_s - self.last_command_s >= dt_s as f64 * 0.999 {
+            self.last_command_s = now_s;
+            Some(self.step(now_s, dt_s))
+        } else {
+            None
+        }
     }
 
     /// The wheel command at time `now_s`, `dt_s` after the previous one.
@@ -132,7 +156,11 @@ impl Drive {
             };
         }
         let watchdog_stop = self.watchdog_expired(now_s);
-        let want = if watchdog_stop { WheelSpeeds::ZERO } else { self.target };
+        let want = if watchdog_stop {
+            WheelSpeeds::ZERO
+        } else {
+            self.target
+        };
         self.sent = limit_wheel_speeds(&self.robot, self.sent, want, dt_s);
         DriveOutput {
             wheels: self.sent,
@@ -147,7 +175,11 @@ mod tests {
     use super::*;
 
     fn drive() -> Drive {
-        Drive::new(RobotParams::default(), DriveConfig::default(), Pose2::default())
+        Drive::new(
+            RobotParams::default(),
+            DriveConfig::default(),
+            Pose2::default(),
+        )
     }
 
     #[test]
@@ -158,7 +190,10 @@ mod tests {
         let mut prev = WheelSpeeds::ZERO;
         for k in 1..100 {
             let out = d.step(k as f64 * 0.01, 0.01);
-            assert!(out.wheels.left.abs() <= r.max_wheel_speed && out.wheels.right.abs() <= r.max_wheel_speed);
+            assert!(
+                out.wheels.left.abs() <= r.max_wheel_speed
+                    && out.wheels.right.abs() <= r.max_wheel_speed
+            );
             assert!((out.wheels.left - prev.left).abs() <= r.max_wheel_accel * 0.01 + 1e-4);
             prev = out.wheels;
             d.on_action(k as f64 * 0.01, 5.0, 40.0);

@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use floe_drive::{Drive, DriveConfig, DriveOutput};
+use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode};
 use shared_types::runtime::{Shutdown, WaitMode};
 use shared_types::{
@@ -20,8 +21,18 @@ use sim::geometry::Pose2;
 use sim::kinematics::EncoderTicks;
 use sim::scenario::Scenario;
 
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+/// Ticks before allocation counting starts (connections settle).
+const WARMUP_TICKS: u64 = 5;
+
 #[derive(Parser, Debug)]
-#[command(name = "floe-drive", version, about = "The motor drive as a floe process")]
+#[command(
+    name = "floe-drive",
+    version,
+    about = "The motor drive as a floe process"
+)]
 struct Args {
     /// Topic namespace (default: $FLOE_NS, else "default").
     #[arg(long)]
@@ -35,6 +46,9 @@ struct Args {
     /// Poll (yielding) instead of sleeping on events.
     #[arg(long)]
     busy_poll: bool,
+    /// Write steady-state loop statistics (ticks, heap allocations, resident memory) as JSON here at exit.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
 }
 
 struct State {
@@ -42,7 +56,6 @@ struct State {
     episode: Option<u32>,
     now_s: f64,
     dt_s: f32,
-    last_cmd_s: f64,
 }
 
 fn publish_cmd(
@@ -58,10 +71,13 @@ fn publish_cmd(
     })
 }
 
-fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), String> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
     if !(args.watchdog_timeout.is_finite() && args.watchdog_timeout > 0.0) {
-        return Err(format!("--watchdog-timeout must be positive, got {}", args.watchdog_timeout));
+        return Err(format!(
+            "--watchdog-timeout must be positive, got {}",
+            args.watchdog_timeout
+        ));
     }
     let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
     let node = FloeNode::builder("floe-drive")
@@ -72,7 +88,9 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
     let ipc = |e: IpcError| e.to_string();
     // Subscribers before publishers: once our publishers exist, the sim may start.
     let ticks = node.subscriber::<WheelTicks>().map_err(ipc)?;
-    let truth = node.subscriber_on::<Pose2D>(Topic::GroundTruth).map_err(ipc)?;
+    let truth = node
+        .subscriber_on::<Pose2D>(Topic::GroundTruth)
+        .map_err(ipc)?;
     let actions = node.subscriber::<Action>().map_err(ipc)?;
     let estops = node.subscriber::<EStop>().map_err(ipc)?;
     let l_ticks = node.listener::<WheelTicks>().map_err(ipc)?;
@@ -81,31 +99,44 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
     let odom = node.publisher_on::<Pose2D>(Topic::Odom).map_err(ipc)?;
     let cmds = node.publisher::<WheelCommand>().map_err(ipc)?;
 
-    let config = DriveConfig { watchdog_timeout_s: args.watchdog_timeout };
+    let config = DriveConfig {
+        watchdog_timeout_s: args.watchdog_timeout,
+    };
     let mut st = State {
         drive: Drive::new(scenario.robot, config, scenario.start),
         episode: None,
         now_s: 0.0,
         dt_s: scenario.dt,
-        last_cmd_s: f64::NEG_INFINITY,
     };
     let mode = WaitMode::from_busy_poll(args.busy_poll);
     let waitset = node.waitset().map_err(ipc)?;
     let _guards = if mode == WaitMode::Event {
         Some((
-            waitset.attach_notification(l_ticks.as_iox()).map_err(|e| format!("{e:?}"))?,
-            waitset.attach_notification(l_actions.as_iox()).map_err(|e| format!("{e:?}"))?,
-            waitset.attach_notification(l_estop.as_iox()).map_err(|e| format!("{e:?}"))?,
+            waitset
+                .attach_notification(l_ticks.as_iox())
+                .map_err(|e| format!("{e:?}"))?,
+            waitset
+                .attach_notification(l_actions.as_iox())
+                .map_err(|e| format!("{e:?}"))?,
+            waitset
+                .attach_notification(l_estop.as_iox())
+                .map_err(|e| format!("{e:?}"))?,
         ))
     } else {
         None
     };
 
+    let mut seen_ticks = 0u64;
+    let sent = || odom.sent() + cmds.sent();
     while !shutdown.requested() {
         match mode {
             WaitMode::Event => {
+                stats.wakeup();
                 waitset
-                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(100))
+                    .wait_and_process_once_with_timeout(
+                        |_| CallbackProgression::Continue,
+                        Duration::from_millis(100),
+                    )
                     .map_err(|e| format!("waiting on wheel_ticks/action/estop failed: {e:?}"))?;
                 // The WaitSet only says something arrived; consume the notifications.
                 for l in [&l_ticks, &l_actions, &l_estop] {
@@ -122,6 +153,11 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
             publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
         }
         while let Some(t) = ticks.receive().map_err(ipc)? {
+            seen_ticks += 1;
+            if seen_ticks == WARMUP_TICKS {
+                stats.start(sent());
+            }
+            stats.tick();
             if st.episode != Some(t.episode) {
                 // New episode: the initial pose is the simulator's pose at its first tick
                 // (published just before the ticks).
@@ -131,14 +167,17 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
                         start = Some(Pose2::new(p.x as f32, p.y as f32, p.theta as f32));
                     }
                 }
-                st.drive.reset_odometry(start.unwrap_or(scenario.start));
+                st.drive.start_episode(start.unwrap_or(scenario.start));
                 st.episode = Some(t.episode);
             } else {
                 while truth.receive().map_err(ipc)?.is_some() {}
             }
             st.now_s = t.tick as f64 * t.dt_s as f64;
             st.dt_s = t.dt_s;
-            st.drive.on_ticks(EncoderTicks { left: t.left_ticks, right: t.right_ticks });
+            st.drive.on_ticks(EncoderTicks {
+                left: t.left_ticks,
+                right: t.right_ticks,
+            });
             let (ds, dtheta) = st.drive.odometry().delta;
             let (x, y, theta) = st.drive.odometry().pose_f64();
             let dt = t.dt_s.max(f32::MIN_POSITIVE) as f64;
@@ -153,26 +192,30 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(), String> {
             .map_err(ipc)?;
             // Watchdog: with no fresh action, keep commanding (ramping to zero) once a tick,
             // on a chain of its own (lockstep waits for the command caused by the scan).
-            if st.drive.watchdog_expired(st.now_s) && st.now_s - st.last_cmd_s >= st.dt_s as f64 * 0.999 {
-                let out = st.drive.step(st.now_s, st.dt_s);
+            if let Some(out) = st.drive.watchdog_command(st.now_s, st.dt_s) {
                 publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
-                st.last_cmd_s = st.now_s;
             }
         }
         while let Some(a) = actions.receive().map_err(ipc)? {
-            st.drive.on_action(st.now_s, a.v, a.omega);
-            let out = st.drive.step(st.now_s, st.dt_s);
+            let out = st.drive.command_for_action(st.now_s, a.v, a.omega, st.dt_s);
             publish_cmd(&cmds, &a.header, out).map_err(ipc)?;
-            st.last_cmd_s = st.now_s;
         }
     }
+    stats.stop(sent());
     Ok(())
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     let shutdown = Shutdown::install();
-    match run(&args, &shutdown) {
+    let mut stats = LoopStats::new("floe-drive");
+    let result = run(&args, &shutdown, &mut stats);
+    if let Some(path) = &args.stats {
+        if let Err(e) = stats.write(path) {
+            eprintln!("floe-drive: error: cannot write {}: {e}", path.display());
+        }
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("floe-drive: error: {e}");

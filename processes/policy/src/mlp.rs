@@ -160,9 +160,9 @@ impl Mlp {
     /// The forward pass with its intermediates.
     pub fn forward_trace(&self, obs: &[f32; OBS_LEN]) -> Trace {
         let x = Input::from_column_slice(obs);
-        let h1 = (&*self.w1 * x + self.b1).map(relu);
-        let h2 = (&*self.w2 * h1 + self.b2).map(relu);
-        let q = &*self.w3 * h2 + self.b3;
+        let h1 = (self.w1.as_ref() * x + self.b1).map(relu);
+        let h2 = (self.w2.as_ref() * h1 + self.b2).map(relu);
+        let q = self.w3.as_ref() * h2 + self.b3;
         Trace { x, h1, h2, q }
     }
 

@@ -69,7 +69,11 @@ impl Latency {
 
     pub fn summary(&self) -> LatencySummary {
         if self.hist.is_empty() {
-            return LatencySummary { p50: 0.0, p99: 0.0, max: 0.0 };
+            return LatencySummary {
+                p50: 0.0,
+                p99: 0.0,
+                max: 0.0,
+            };
         }
         let us = |ns: u64| ns as f64 / 1000.0;
         LatencySummary {
@@ -122,7 +126,12 @@ impl SimCore {
     pub fn new(scenario: Scenario, seed: u64) -> Self {
         let world = World::new(&scenario, episode_seed(seed, 0));
         let tracker = EpisodeTracker::new(&world);
-        Self { world, tracker, seed, episode: 0 }
+        Self {
+            world,
+            tracker,
+            seed,
+            episode: 0,
+        }
     }
 
     /// Resets the world for episode `k` (seed `episode_seed(seed, k)`).
@@ -226,7 +235,10 @@ impl SimCore {
     /// A wheel command sample's set-points, sanitised: the sim never applies a non-finite speed.
     pub fn command_of(left: f32, right: f32) -> WheelSpeeds {
         let f = |v: f32| if v.is_finite() { v } else { 0.0 };
-        WheelSpeeds { left: f(left), right: f(right) }
+        WheelSpeeds {
+            left: f(left),
+            right: f(right),
+        }
     }
 
     /// Headers of one tick: the scan starts the causal chain, the rest are caused by it.
@@ -234,6 +246,22 @@ impl SimCore {
         let scan = Header::at(stamp_ns);
         (scan, Header::caused_by(stamp_ns, &scan))
     }
+}
+
+/// One CSV row of the ground-truth trajectory: `episode,tick,x,y,theta`, each float in
+/// Rust's shortest round-trip form, so parsing it back gives the same bits. Formatting
+/// floats into a buffered writer allocates nothing.
+pub fn write_pose_row(w: &mut impl std::io::Write, core: &SimCore) {
+    let p = core.world().pose();
+    let _ = writeln!(
+        w,
+        "{},{},{:?},{:?},{:?}",
+        core.episode(),
+        core.world().tick(),
+        p.x,
+        p.y,
+        p.theta
+    );
 }
 
 #[cfg(test)]
@@ -259,7 +287,10 @@ mod tests {
         let mut core = SimCore::new(Scenario::load("club-room").unwrap(), 1);
         core.start_episode(0);
         for _ in 0..20 {
-            core.apply(WheelSpeeds { left: 3.0, right: 3.0 });
+            core.apply(WheelSpeeds {
+                left: 3.0,
+                right: 3.0,
+            });
         }
         let mut st = EpisodeStatus::default();
         let mut lat = Latency::new();
@@ -271,12 +302,19 @@ mod tests {
         assert!(st.path_length_m > 0.2);
         let sum = core.summary(&lat);
         assert_eq!(sum.outcome, "running");
-        assert!((sum.e2e_latency_us.p50 - 50.0).abs() < 0.1, "{:?}", sum.e2e_latency_us);
+        assert!(
+            (sum.e2e_latency_us.p50 - 50.0).abs() < 0.1,
+            "{:?}",
+            sum.e2e_latency_us
+        );
         assert!((sum.e2e_latency_us.max - 70.0).abs() < 0.1);
     }
 
     #[test]
     fn non_finite_commands_are_applied_as_zero() {
-        assert_eq!(SimCore::command_of(f32::NAN, f32::INFINITY), WheelSpeeds::ZERO);
+        assert_eq!(
+            SimCore::command_of(f32::NAN, f32::INFINITY),
+            WheelSpeeds::ZERO
+        );
     }
 }

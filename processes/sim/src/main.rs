@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use floe_sim::{Latency, LatencySummary, SimCore};
+use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::runtime::{ClockMode, Shutdown, WaitMode, Waiter};
 use shared_types::{
     EpisodeStatus, FloeNode, Goal, IpcError, LaserScan, Namespace, Pose2D, Topic, WheelCommand,
@@ -19,8 +20,15 @@ use shared_types::{
 use sim::robot::WheelSpeeds;
 use sim::scenario::Scenario;
 
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
 #[derive(Parser, Debug)]
-#[command(name = "floe-sim", version, about = "The simulated world and LIDAR as a floe process")]
+#[command(
+    name = "floe-sim",
+    version,
+    about = "The simulated world and LIDAR as a floe process"
+)]
 struct Args {
     /// Topic namespace (default: $FLOE_NS, else "default").
     #[arg(long)]
@@ -55,6 +63,12 @@ struct Args {
     /// Lockstep: give up when no wheel command arrives for this many wall seconds.
     #[arg(long, default_value_t = 10.0)]
     stall_timeout: f64,
+    /// Write the ground-truth trajectory here as CSV (episode,tick,x,y,theta; exact f32 values).
+    #[arg(long)]
+    trajectory: Option<std::path::PathBuf>,
+    /// Write steady-state loop statistics (ticks, heap allocations, resident memory) as JSON here at exit.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug)]
@@ -93,7 +107,10 @@ impl std::fmt::Display for Failure {
 const PEERS: [(Topic, &str); 4] = [
     (Topic::WheelCommand, "floe-drive (wheel_cmd)"),
     (Topic::Odom, "floe-drive (odom)"),
-    (Topic::TrajectoryOccupancy, "floe-slam (trajectory_occupancy)"),
+    (
+        Topic::TrajectoryOccupancy,
+        "floe-slam (trajectory_occupancy)",
+    ),
     (Topic::Action, "floe-policy (action)"),
 ];
 
@@ -141,7 +158,17 @@ fn publish_tick(p: &Ports, core: &SimCore, lat: &LatencySummary) -> Result<u64, 
         s.header = scan_h;
         core.fill_scan(s);
     })?;
-    // Ground truth before the ticks: the drive takes an episode's initial pose from it.
+    // Order matters to the consumers of the tick: the episode status and goal come before
+    // the ticks (so a process woken by odometry sees this tick's episode and goal), and the
+    // ground truth before the ticks (the drive takes an episode's initial pose from it).
+    p.status.publish_with(|s| {
+        s.header = caused;
+        core.fill_status(s, lat);
+    })?;
+    p.goal.publish_with(|g| {
+        g.header = caused;
+        core.fill_goal(g);
+    })?;
     p.truth.publish_with(|t| {
         t.header = caused;
         core.fill_truth(t);
@@ -150,46 +177,76 @@ fn publish_tick(p: &Ports, core: &SimCore, lat: &LatencySummary) -> Result<u64, 
         t.header = caused;
         core.fill_ticks(t);
     })?;
-    p.goal.publish_with(|g| {
-        g.header = caused;
-        core.fill_goal(g);
-    })?;
-    p.status.publish_with(|s| {
-        s.header = caused;
-        core.fill_status(s, lat);
-    })?;
     Ok(stamp)
 }
 
-fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
+impl Ports {
+    fn sent(&self) -> u64 {
+        self.scan.sent()
+            + self.ticks.sent()
+            + self.truth.sent()
+            + self.status.sent()
+            + self.goal.sent()
+    }
+}
+
+/// Ticks of each episode before allocation counting starts (connections settle).
+const WARMUP_TICKS: u64 = 5;
+
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool, bool), Failure> {
     let mut scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Usage(e.to_string()))?;
     if let Some(t) = args.max_sim_seconds {
         if !(t.is_finite() && t > 0.0) {
-            return Err(Failure::Usage(format!("--max-sim-seconds must be positive, got {t}")));
+            return Err(Failure::Usage(format!(
+                "--max-sim-seconds must be positive, got {t}"
+            )));
         }
         scenario.max_sim_seconds = t;
     }
     if !(args.speed.is_finite() && args.speed > 0.0) {
-        return Err(Failure::Usage(format!("--speed must be positive, got {}", args.speed)));
+        return Err(Failure::Usage(format!(
+            "--speed must be positive, got {}",
+            args.speed
+        )));
     }
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| Failure::Usage(e.to_string()))?;
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref())
+        .map_err(|e| Failure::Usage(e.to_string()))?;
     let node = FloeNode::builder("floe-sim")
         .namespace(ns)
         .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
         .create()?;
     let ports = Ports {
         cmds: node.subscriber::<WheelCommand>()?,
-        waiter: Waiter::new(node.listener::<WheelCommand>()?, WaitMode::from_busy_poll(args.busy_poll)),
+        waiter: Waiter::new(
+            node.listener::<WheelCommand>()?,
+            WaitMode::from_busy_poll(args.busy_poll),
+        ),
         scan: node.publisher::<LaserScan>()?,
         ticks: node.publisher::<WheelTicks>()?,
         truth: node.publisher_on::<Pose2D>(Topic::GroundTruth)?,
         status: node.publisher::<EpisodeStatus>()?,
         goal: node.publisher::<Goal>()?,
     };
-    if !args.no_wait_ready && !wait_ready(&node, Duration::from_secs_f64(args.ready_timeout.max(0.0)), shutdown)? {
+    if !args.no_wait_ready
+        && !wait_ready(
+            &node,
+            Duration::from_secs_f64(args.ready_timeout.max(0.0)),
+            shutdown,
+        )?
+    {
         return Ok((false, true));
     }
 
+    let mut trajectory = match &args.trajectory {
+        Some(path) => {
+            let f = std::fs::File::create(path)
+                .map_err(|e| Failure::Usage(format!("cannot create {}: {e}", path.display())))?;
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+            let _ = writeln!(w, "episode,tick,x,y,theta");
+            Some(w)
+        }
+        None => None,
+    };
     let dt = scenario.dt as f64;
     let mut core = SimCore::new(scenario, args.seed);
     let mut latency = Latency::new();
@@ -203,11 +260,18 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
         let t0 = Instant::now();
         let mut interrupted = false;
         loop {
+            if core.world().tick() == WARMUP_TICKS {
+                stats.start(ports.sent());
+            }
+            stats.tick();
             if core.world().tick() % 10 == 0 {
                 // Quantiles walk the histogram: refresh them once a simulated second.
                 summary = latency.summary();
             }
             let stamp = publish_tick(&ports, &core, &summary)?;
+            if let Some(w) = trajectory.as_mut() {
+                floe_sim::write_pose_row(w, &core);
+            }
             match args.clock {
                 ClockMode::Lockstep => {
                     let since = Instant::now();
@@ -226,7 +290,10 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
                             break None;
                         }
                         if since.elapsed().as_secs_f64() > args.stall_timeout {
-                            return Err(Failure::Stalled { tick: core.world().tick(), seconds: args.stall_timeout });
+                            return Err(Failure::Stalled {
+                                tick: core.world().tick(),
+                                seconds: args.stall_timeout,
+                            });
                         }
                         ports.waiter.wait(Duration::from_millis(100))?;
                     };
@@ -244,7 +311,9 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
                         while let Some(c) = ports.cmds.receive()? {
                             if c.header.origin_stamp_ns != c.header.stamp_ns {
                                 // Caused by a scan (not a watchdog or e-stop command).
-                                latency.record_ns(monotonic_ns().saturating_sub(c.header.origin_stamp_ns));
+                                latency.record_ns(
+                                    monotonic_ns().saturating_sub(c.header.origin_stamp_ns),
+                                );
                             }
                             cmd = SimCore::command_of(c.left_rad_s, c.right_rad_s);
                         }
@@ -252,7 +321,9 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
                         if now >= deadline || shutdown.requested() {
                             break;
                         }
-                        ports.waiter.wait((deadline - now).min(Duration::from_millis(100)))?;
+                        ports
+                            .waiter
+                            .wait((deadline - now).min(Duration::from_millis(100)))?;
                     }
                     interrupted = shutdown.requested();
                 }
@@ -263,6 +334,13 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
             if core.apply(cmd).is_done() {
                 break;
             }
+        }
+        stats.stop(ports.sent());
+        if let Some(w) = trajectory.as_mut() {
+            if !interrupted {
+                floe_sim::write_pose_row(w, &core);
+            }
+            let _ = w.flush();
         }
         // Final status, so every subscriber sees how the episode ended.
         let summary = latency.summary();
@@ -282,7 +360,14 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<(bool, bool), Failure> {
 fn main() -> ExitCode {
     let args = Args::parse();
     let shutdown = Shutdown::install();
-    match run(&args, &shutdown) {
+    let mut stats = LoopStats::new("floe-sim");
+    let result = run(&args, &shutdown, &mut stats);
+    if let Some(path) = &args.stats {
+        if let Err(e) = stats.write(path) {
+            eprintln!("floe-sim: error: cannot write {}: {e}", path.display());
+        }
+    }
+    match result {
         Ok((_, true)) => ExitCode::from(130),
         Ok((true, false)) => ExitCode::SUCCESS,
         Ok((false, false)) => ExitCode::from(3),

@@ -11,16 +11,34 @@ use std::path::{Path, PathBuf};
 /// The subcommands floe ships, with one line each (shown when their binary is found).
 pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
     &[
-        ("up", "the main job: the whole stack on the default scenario with the shipped policy"),
+        (
+            "up",
+            "the main job: the whole stack on the default scenario with the shipped policy",
+        ),
         ("launch", "the supervisor on any launch file"),
-        ("scenario", "list, check, draw and print simulator scenarios"),
-        ("topic", "inspect live topics: list, info, echo, hz, delay, bw"),
+        (
+            "scenario",
+            "list, check, draw and print simulator scenarios",
+        ),
+        (
+            "topic",
+            "inspect live topics: list, info, echo, hz, delay, bw",
+        ),
         ("record", "record topics to an MCAP file"),
         ("replay", "publish an MCAP recording again"),
-        ("map", "the SLAM-lite grid, the robot and its candidate trajectories as a picture"),
+        (
+            "map",
+            "the SLAM-lite grid, the robot and its candidate trajectories as a picture",
+        ),
         ("train", "train a DQN or Q-learning policy in-process"),
-        ("eval", "the paper's tables, measured: policies x scenarios x seeds"),
-        ("bench", "the performance figures, side by side with baselines"),
+        (
+            "eval",
+            "the paper's tables, measured: policies x scenarios x seeds",
+        ),
+        (
+            "bench",
+            "the performance figures, side by side with baselines",
+        ),
         ("sim", "the simulator process (LIDAR + world)"),
         ("slam", "the SLAM-lite process"),
         ("policy", "the policy process"),
@@ -61,18 +79,27 @@ pub fn find_subcommand(sub: &str, dirs: &[PathBuf]) -> Option<PathBuf> {
         return None;
     }
     let file = format!("floe-{sub}");
-    dirs.iter().map(|d| d.join(&file)).find(|p| is_executable(p))
+    dirs.iter()
+        .map(|d| d.join(&file))
+        .find(|p| is_executable(p))
 }
 
 /// Every subcommand whose binary exists in `dirs`, sorted, with its summary if known.
 pub fn installed_subcommands(dirs: &[PathBuf]) -> Vec<(String, String)> {
     let mut found: Vec<(String, String)> = Vec::new();
     for d in dirs {
-        let Ok(entries) = std::fs::read_dir(d) else { continue };
+        let Ok(entries) = std::fs::read_dir(d) else {
+            continue;
+        };
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            let Some(sub) = name.strip_prefix("floe-") else { continue };
-            if !valid_subcommand(sub) || !is_executable(&e.path()) || found.iter().any(|(n, _)| n == sub) {
+            let Some(sub) = name.strip_prefix("floe-") else {
+                continue;
+            };
+            if !valid_subcommand(sub)
+                || !is_executable(&e.path())
+                || found.iter().any(|(n, _)| n == sub)
+            {
                 continue;
             }
             let summary = known_subcommands()

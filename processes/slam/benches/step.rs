@@ -1,0 +1,78 @@
+//! `Slam::step` on recorded `paper-case1` scans, and its two halves.
+//!
+//! Run: `cargo bench -p floe-slam --bench step`.
+
+use divan::{Bencher, black_box};
+use floe_slam::{Slam, SlamConfig};
+use shared_types::OccupancyGrid;
+use sim::geometry::Pose2;
+use sim::lidar::SCAN_BEAMS;
+use sim::robot::WheelSpeeds;
+use sim::scenario::Scenario;
+use sim::world::World;
+
+fn main() {
+    divan::main();
+}
+
+/// Scans and poses of a drive from the start towards the goal.
+fn recorded() -> (Scenario, Vec<([f32; SCAN_BEAMS], Pose2)>) {
+    let s = Scenario::load("paper-case1").unwrap();
+    let mut world = World::new(&s, 1);
+    let (l, r) = s.robot.wheel_speeds(0.15, 0.0);
+    let ticks = (0..256)
+        .map(|_| {
+            let mut scan = [0.0; SCAN_BEAMS];
+            world.scan(&mut scan);
+            let pose = world.pose();
+            world.advance(WheelSpeeds { left: l, right: r });
+            (scan, pose)
+        })
+        .collect();
+    (s, ticks)
+}
+
+fn slam(s: &Scenario) -> Slam {
+    Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap()
+}
+
+/// A full tick: grid update and trajectory values.
+#[divan::bench]
+fn step(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let mut slam = slam(&s);
+    let mut k = 0;
+    bencher.bench_local(|| {
+        k = (k + 1) % ticks.len();
+        let (scan, pose) = &ticks[k];
+        slam.step(black_box(scan), black_box(*pose))
+    });
+}
+
+/// The trajectory values alone (the online labelling stage).
+#[divan::bench]
+fn evaluate(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let mut slam = slam(&s);
+    for (scan, pose) in &ticks[..20] {
+        slam.step(scan, *pose);
+    }
+    bencher.bench_local(|| black_box(&slam).evaluate());
+}
+
+/// Copying the grid into a (loaned) sample.
+#[divan::bench]
+fn write_grid(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let mut slam = slam(&s);
+    slam.step(&ticks[0].0, ticks[0].1);
+    let mut out = OccupancyGrid::new_boxed();
+    bencher.bench_local(|| slam.write_grid(black_box(&mut out)));
+}
+
+/// The offline stage: labelling the lattice (once, at start-up).
+#[divan::bench(sample_count = 20)]
+fn construct(bencher: Bencher) {
+    let s = Scenario::load("paper-case1").unwrap();
+    bencher.bench_local(|| slam(&s));
+}

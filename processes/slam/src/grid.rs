@@ -1,0 +1,725 @@
+//! The scrolling log-odds occupancy grid SLAM-lite maps into.
+//!
+//! - **Extent**: [`GRID_W`] x [`GRID_H`] (256 x 256) cells, the capacity of the
+//!   [`OccupancyGrid`] sample, at [`DEFAULT_RESOLUTION_M`] (0.05 m: a 12.8 m square) unless
+//!   configured otherwise.
+//! - **World-aligned, scrolling**: cell edges lie on multiples of the resolution in the world
+//!   frame; the grid's lower-left corner is a whole world cell ([`ScrollingGrid::origin_cell`]).
+//!   When the robot gets more than a quarter of the grid ([`RECENTER_CELLS`]) away from the
+//!   grid's centre along x or y, the grid re-centres on the robot by shifting its content by
+//!   whole cells, in place; the cells scrolled in are unknown. Content that stays inside keeps
+//!   its world position exactly.
+//! - **Cells** hold log-odds in `i8` units of `1 / LOG_ODDS_SCALE` nats: `0` unknown, `> 0`
+//!   occupied, `< 0` free, clamped to `[LogOdds::min, LogOdds::max]`; see [`probability`].
+//! - **Updates** ([`ScrollingGrid::integrate_scan`]): every beam is traced cell by cell
+//!   (Amanatides-Woo DDA, exact for the robot's sub-cell position) from the robot's cell. A
+//!   finite hit in `[range_min, range_max)` marks the cells before it free and its own cell
+//!   occupied. A no-return (`+inf`, or anything `>= range_max`) marks free only the first
+//!   `no_return_free_m` metres (default 4 m: far, grazing rays are the least reliable) and
+//!   nothing occupied. NaN, negative and below-`range_min` readings are skipped: nothing is
+//!   learned from them. Each cell is updated at most once per scan and a hit wins over a
+//!   pass-through (OctoMap's rule), so the many beams that cross the cells next to the robot
+//!   count as one observation, and a grazing beam never erodes the wall another beam hit.
+//!
+//! ```
+//! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
+//! use sim::geometry::Pose2;
+//! use sim::lidar::{LidarParams, SCAN_BEAMS};
+//!
+//! let mut grid = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+//! // nothing within range, except beam 180 (straight ahead) which hits at 2 m
+//! let mut scan = [f32::INFINITY; SCAN_BEAMS];
+//! scan[180] = 2.0;
+//! grid.integrate_scan(&scan, Pose2::new(0.0, 0.0, 0.0), &LidarParams::default());
+//! assert!(grid.log_odds_at(2.01, 0.01).unwrap() > 0); // the hit
+//! assert!(grid.log_odds_at(1.0, 0.01).unwrap() < 0); // in front of it
+//! assert_eq!(grid.log_odds_at(3.0, 0.01), Some(0)); // behind it: unknown
+//! assert!((probability(0) - 0.5).abs() < 1e-6);
+//! ```
+
+use shared_types::{GRID_CELLS, GRID_H, GRID_W, OccupancyGrid};
+use sim::geometry::Pose2;
+use sim::lidar::{LidarParams, SCAN_BEAMS, beam_directions};
+
+/// Default cell edge, metres (a 12.8 m x 12.8 m window: the paper's 12 m world fits).
+pub const DEFAULT_RESOLUTION_M: f32 = 0.05;
+
+/// Cell values per nat of log-odds: a cell value `l` stands for log-odds `l / 20`, so the `i8`
+/// range covers probabilities up to 0.998 with steps of 0.05 nats.
+pub const LOG_ODDS_SCALE: f32 = 20.0;
+
+/// Default occupied update: +44, log-odds of 0.90 (Hector mapping's `update_factor_occupied`).
+pub const DEFAULT_L_OCC: i8 = 44;
+/// Default free update: -8, log-odds of 0.40 (Hector's `update_factor_free`, OctoMap's miss).
+pub const DEFAULT_L_FREE: i8 = 8;
+/// Default lower clamp: -40, probability 0.12 (OctoMap's `clamping_thres_min`).
+pub const DEFAULT_L_MIN: i8 = -40;
+/// Default upper clamp: +60, probability 0.95.
+pub const DEFAULT_L_MAX: i8 = 60;
+
+/// Default length of the free ray a no-return clears, metres.
+pub const DEFAULT_NO_RETURN_FREE_M: f32 = 4.0;
+
+/// The grid re-centres when the robot's cell is more than this many cells from the centre
+/// cell along x or y (a quarter of the grid: 3.2 m at 0.05 m).
+pub const RECENTER_CELLS: i64 = (GRID_W / 4) as i64;
+
+const W: usize = GRID_W;
+const H: usize = GRID_H;
+
+/// Log-odds increments and clamps, in cell units (see [`LOG_ODDS_SCALE`]).
+///
+/// The defaults make hits dominate: a cell saturated free (-40) reads occupied after a single
+/// hit (-40 + 44 = +4, then +48 = 0.92 after two), while a cell saturated occupied (+60) needs
+/// eight pass-throughs (0.8 s at 10 Hz) to read free again. Missing an obstacle costs a
+/// collision, a ghost of a person who walked on costs a short detour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogOdds {
+    /// Added to a cell a beam ends in (a hit). `> 0`.
+    pub hit: i8,
+    /// Subtracted from a cell a beam passes through. `> 0`.
+    pub miss: i8,
+    /// Lower clamp, `< 0`.
+    pub min: i8,
+    /// Upper clamp, `> 0`.
+    pub max: i8,
+}
+
+impl Default for LogOdds {
+    fn default() -> Self {
+        Self {
+            hit: DEFAULT_L_OCC,
+            miss: DEFAULT_L_FREE,
+            min: DEFAULT_L_MIN,
+            max: DEFAULT_L_MAX,
+        }
+    }
+}
+
+/// Geometry and update rule of a [`ScrollingGrid`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridParams {
+    /// Cell edge, metres.
+    pub resolution_m: f32,
+    pub log_odds: LogOdds,
+    /// How far a no-return clears, metres (also capped at the sensor's `range_max`).
+    pub no_return_free_m: f32,
+}
+
+impl Default for GridParams {
+    fn default() -> Self {
+        Self {
+            resolution_m: DEFAULT_RESOLUTION_M,
+            log_odds: LogOdds::default(),
+            no_return_free_m: DEFAULT_NO_RETURN_FREE_M,
+        }
+    }
+}
+
+/// Occupancy probability of a cell value: `1 / (1 + exp(-l / LOG_ODDS_SCALE))` (0.5 unknown).
+pub fn probability(log_odds: i8) -> f32 {
+    1.0 / (1.0 + (-f32::from(log_odds) / LOG_ODDS_SCALE).exp())
+}
+
+/// `floor` for finite values of moderate size without a libm call (saturates like `as`).
+#[inline]
+pub(crate) fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    if (t as f32) > v { t - 1 } else { t }
+}
+
+/// The scrolling log-odds grid. All storage is allocated in [`ScrollingGrid::new`]; nothing
+/// afterwards allocates.
+#[derive(Clone)]
+pub struct ScrollingGrid {
+    params: GridParams,
+    /// Log-odds, row-major, stride `GRID_W`, row 0 at the origin's y.
+    cells: Box<[i8; GRID_CELLS]>,
+    /// The scan generation that last updated each cell (at most one update per scan).
+    stamp: Box<[u16; GRID_CELLS]>,
+    generation: u16,
+    /// World cell index (`floor(world / resolution)`) of local cell (0, 0).
+    origin: (i64, i64),
+    /// Beam unit vectors in the robot frame.
+    directions: [(f32, f32); SCAN_BEAMS],
+}
+
+impl std::fmt::Debug for ScrollingGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let occupied = self.cells.iter().filter(|c| **c > 0).count();
+        let free = self.cells.iter().filter(|c| **c < 0).count();
+        f.debug_struct("ScrollingGrid")
+            .field("params", &self.params)
+            .field("origin_cell", &self.origin)
+            .field("occupied_cells", &occupied)
+            .field("free_cells", &free)
+            .finish_non_exhaustive()
+    }
+}
+
+fn boxed_array<T: Copy, const N: usize>(value: T) -> Box<[T; N]> {
+    match vec![value; N].into_boxed_slice().try_into() {
+        Ok(b) => b,
+        Err(_) => unreachable!("the vector has exactly N elements"),
+    }
+}
+
+impl ScrollingGrid {
+    /// An all-unknown grid centred on world point `(x, y)`.
+    ///
+    /// `params` should be valid (see [`crate::SlamConfig::validate`]); a non-finite centre
+    /// centres the grid on the world origin.
+    pub fn new(params: GridParams, x: f32, y: f32) -> Self {
+        let mut g = Self {
+            params,
+            cells: boxed_array(0),
+            stamp: boxed_array(0),
+            generation: 0,
+            origin: (0, 0),
+            directions: beam_directions(),
+        };
+        g.origin = g.centred_origin(x, y);
+        g
+    }
+
+    pub fn params(&self) -> &GridParams {
+        &self.params
+    }
+
+    /// Cell edge, metres.
+    pub fn resolution_m(&self) -> f32 {
+        self.params.resolution_m
+    }
+
+    /// Cells per row.
+    pub const fn width(&self) -> usize {
+        W
+    }
+
+    /// Rows.
+    pub const fn height(&self) -> usize {
+        H
+    }
+
+    /// World cell index `(floor(x / res), floor(y / res))` of local cell (0, 0).
+    pub fn origin_cell(&self) -> (i64, i64) {
+        self.origin
+    }
+
+    /// World coordinates of the lower-left corner of local cell (0, 0), metres.
+    pub fn origin_m(&self) -> (f64, f64) {
+        let r = f64::from(self.params.resolution_m);
+        (self.origin.0 as f64 * r, self.origin.1 as f64 * r)
+    }
+
+    /// All cells, row-major, stride [`GRID_W`].
+    pub fn cells(&self) -> &[i8; GRID_CELLS] {
+        &self.cells
+    }
+
+    /// Log-odds of local cell `(ix, iy)`.
+    pub fn cell(&self, ix: usize, iy: usize) -> Option<i8> {
+        (ix < W && iy < H).then(|| self.cells[iy * W + ix])
+    }
+
+    /// Mutable log-odds of local cell `(ix, iy)` (for tests and tools; the caller keeps the
+    /// value within the clamps).
+    pub fn cell_mut(&mut self, ix: usize, iy: usize) -> Option<&mut i8> {
+        (ix < W && iy < H).then(|| &mut self.cells[iy * W + ix])
+    }
+
+    /// The local cell containing world point `(x, y)`, `None` outside the grid. The same
+    /// arithmetic as [`OccupancyGrid::world_to_cell`] on the exported grid.
+    pub fn world_to_cell(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let res = f64::from(self.params.resolution_m);
+        let (ox, oy) = self.origin_m();
+        let fx = ((x - ox) / res).floor();
+        let fy = ((y - oy) / res).floor();
+        (fx >= 0.0 && fy >= 0.0 && fx < W as f64 && fy < H as f64)
+            .then_some((fx as usize, fy as usize))
+    }
+
+    /// World coordinates of the centre of local cell `(ix, iy)` (not range-checked).
+    pub fn cell_center(&self, ix: usize, iy: usize) -> (f64, f64) {
+        let res = f64::from(self.params.resolution_m);
+        let (ox, oy) = self.origin_m();
+        (ox + (ix as f64 + 0.5) * res, oy + (iy as f64 + 0.5) * res)
+    }
+
+    /// Log-odds of the cell containing world point `(x, y)`, `None` outside the grid.
+    pub fn log_odds_at(&self, x: f64, y: f64) -> Option<i8> {
+        self.world_to_cell(x, y)
+            .and_then(|(ix, iy)| self.cell(ix, iy))
+    }
+
+    /// Occupancy probability of the cell containing `(x, y)` (0.5 unknown), `None` outside.
+    pub fn probability_at(&self, x: f64, y: f64) -> Option<f32> {
+        self.log_odds_at(x, y).map(probability)
+    }
+
+    /// Forgets everything and centres on `(x, y)`.
+    pub fn reset(&mut self, x: f32, y: f32) {
+        self.cells.fill(0);
+        self.origin = self.centred_origin(x, y);
+    }
+
+    /// A world point in grid-local cell units (local cell `(i, j)` spans `[i, i+1) x [j, j+1)`).
+    pub(crate) fn local_coords(&self, x: f32, y: f32) -> (f32, f32) {
+        let res = f64::from(self.params.resolution_m);
+        let (ox, oy) = self.origin_m();
+        (
+            ((f64::from(x) - ox) / res) as f32,
+            ((f64::from(y) - oy) / res) as f32,
+        )
+    }
+
+    fn world_cell(&self, x: f32, y: f32) -> (i64, i64) {
+        let res = f64::from(self.params.resolution_m);
+        let (x, y) = if x.is_finite() && y.is_finite() {
+            (x, y)
+        } else {
+            (0.0, 0.0)
+        };
+        (
+            (f64::from(x) / res).floor() as i64,
+            (f64::from(y) / res).floor() as i64,
+        )
+    }
+
+    fn centred_origin(&self, x: f32, y: f32) -> (i64, i64) {
+        let (cx, cy) = self.world_cell(x, y);
+        (
+            cx.saturating_sub((W / 2) as i64),
+            cy.saturating_sub((H / 2) as i64),
+        )
+    }
+
+    /// Re-centres on `(x, y)` if it is more than [`RECENTER_CELLS`] cells from the centre
+    /// along x or y, shifting the content in place. Returns whether it scrolled.
+    pub fn follow(&mut self, x: f32, y: f32) -> bool {
+        let (cx, cy) = self.world_cell(x, y);
+        let dx = cx.saturating_sub(self.origin.0.saturating_add((W / 2) as i64));
+        let dy = cy.saturating_sub(self.origin.1.saturating_add((H / 2) as i64));
+        if dx.abs() <= RECENTER_CELLS && dy.abs() <= RECENTER_CELLS {
+            return false;
+        }
+        let new = self.centred_origin(x, y);
+        let shift = (
+            new.0.saturating_sub(self.origin.0),
+            new.1.saturating_sub(self.origin.1),
+        );
+        self.shift(shift.0, shift.1);
+        self.origin = new;
+        true
+    }
+
+    /// Moves the content so that the origin can advance by `(dx, dy)` cells: local cell
+    /// `(ix, iy)` receives what was at `(ix + dx, iy + dy)`; cells with no source are unknown.
+    fn shift(&mut self, dx: i64, dy: i64) {
+        if dx.unsigned_abs() >= W as u64 || dy.unsigned_abs() >= H as u64 {
+            self.cells.fill(0);
+            return;
+        }
+        let cells = &mut self.cells[..];
+        let d = dy.unsigned_abs() as usize;
+        if dy > 0 {
+            cells.copy_within(d * W.., 0);
+            cells[(H - d) * W..].fill(0);
+        } else if dy < 0 {
+            cells.copy_within(..(H - d) * W, d * W);
+            cells[..d * W].fill(0);
+        }
+        let d = dx.unsigned_abs() as usize;
+        if dx != 0 {
+            for row in cells.chunks_exact_mut(W) {
+                if dx > 0 {
+                    row.copy_within(d.., 0);
+                    row[W - d..].fill(0);
+                } else {
+                    row.copy_within(..W - d, d);
+                    row[..d].fill(0);
+                }
+            }
+        }
+    }
+
+    fn next_generation(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+    }
+
+    /// Integrates one 360-beam scan taken at `pose` (world frame): re-centres if needed
+    /// ([`ScrollingGrid::follow`]), then ray-traces every beam (see the module doc).
+    ///
+    /// A pose with a non-finite component is ignored (nothing is updated). Never panics and
+    /// never allocates, whatever the ranges hold.
+    pub fn integrate_scan(&mut self, scan: &[f32; SCAN_BEAMS], pose: Pose2, lidar: &LidarParams) {
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
+            return;
+        }
+        self.follow(pose.x, pose.y);
+        self.next_generation();
+        let (sx, sy) = self.local_coords(pose.x, pose.y);
+        let (s, c) = pose.theta.sin_cos();
+        let inv_res = 1.0 / self.params.resolution_m;
+        let free_len = self.params.no_return_free_m.min(lidar.range_max).max(0.0);
+        let LogOdds {
+            hit,
+            miss,
+            min,
+            max,
+        } = self.params.log_odds;
+        let generation = self.generation;
+
+        // Pass 1: hits. Pass 2: the free cells in front of hits and along no-returns, skipping
+        // every cell already updated in this scan (so a hit wins).
+        for pass in 0..2 {
+            for (i, &r) in scan.iter().enumerate() {
+                let (length, is_hit) = if r.is_nan() || r < lidar.range_min {
+                    continue; // NaN, negative, -inf, below minimum: not a measurement
+                } else if r >= lidar.range_max {
+                    (free_len, false) // no return (+inf) or beyond range
+                } else {
+                    (r, true)
+                };
+                if pass == 0 && !is_hit {
+                    continue;
+                }
+                let (lx, ly) = self.directions[i];
+                let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
+                let ex = sx + dx * length * inv_res;
+                let ey = sy + dy * length * inv_res;
+                if pass == 0 {
+                    let (ix, iy) = (floor_i32(ex), floor_i32(ey));
+                    if let Some(k) = local_index(ix, iy)
+                        && self.stamp[k] != generation
+                    {
+                        self.stamp[k] = generation;
+                        self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
+                    }
+                } else {
+                    let cells = &mut self.cells;
+                    let stamp = &mut self.stamp;
+                    trace(sx, sy, ex, ey, !is_hit, |k| {
+                        if stamp[k] != generation {
+                            stamp[k] = generation;
+                            cells[k] = cells[k].saturating_sub(miss).clamp(min, max);
+                        }
+                    });
+                }
+            }
+        }
+    }
+
+    /// Exports geometry and cells into a (loaned, shared-memory) sample, in place. The header
+    /// is the caller's to stamp.
+    pub fn write_into(&self, out: &mut OccupancyGrid) {
+        let (ox, oy) = self.origin_m();
+        out.set_geometry(self.params.resolution_m, ox, oy);
+        out._pad = 0;
+        out.cells.copy_from_slice(&self.cells[..]);
+    }
+}
+
+/// Index of local cell `(ix, iy)` into the cell array, `None` outside.
+#[inline]
+pub(crate) fn local_index(ix: i32, iy: i32) -> Option<usize> {
+    (ix >= 0 && iy >= 0 && (ix as usize) < W && (iy as usize) < H)
+        .then(|| iy as usize * W + ix as usize)
+}
+
+/// Visits the cells of the segment `(sx, sy) -> (ex, ey)` (grid-local cell units) in order,
+/// from the start cell up to the end cell (included only if `include_end`), stopping at the
+/// grid's edge (the grid is convex, so a ray that left it never comes back).
+fn trace(sx: f32, sy: f32, ex: f32, ey: f32, include_end: bool, mut visit: impl FnMut(usize)) {
+    let (mut cx, mut cy) = (floor_i32(sx), floor_i32(sy));
+    let (tx, ty) = (floor_i32(ex), floor_i32(ey));
+    let (dx, dy) = (ex - sx, ey - sy);
+    let step_x = if tx >= cx { 1 } else { -1 };
+    let step_y = if ty >= cy { 1 } else { -1 };
+    let mut rem_x = tx.abs_diff(cx);
+    let mut rem_y = ty.abs_diff(cy);
+    let t_delta_x = if dx != 0.0 {
+        1.0 / dx.abs()
+    } else {
+        f32::INFINITY
+    };
+    let t_delta_y = if dy != 0.0 {
+        1.0 / dy.abs()
+    } else {
+        f32::INFINITY
+    };
+    let mut t_max_x = if dx > 0.0 {
+        (cx as f32 + 1.0 - sx) * t_delta_x
+    } else if dx < 0.0 {
+        (sx - cx as f32) * t_delta_x
+    } else {
+        f32::INFINITY
+    };
+    let mut t_max_y = if dy > 0.0 {
+        (cy as f32 + 1.0 - sy) * t_delta_y
+    } else if dy < 0.0 {
+        (sy - cy as f32) * t_delta_y
+    } else {
+        f32::INFINITY
+    };
+    while rem_x + rem_y > 0 {
+        let Some(k) = local_index(cx, cy) else {
+            return;
+        };
+        visit(k);
+        if rem_x > 0 && (rem_y == 0 || t_max_x < t_max_y) {
+            cx += step_x;
+            t_max_x += t_delta_x;
+            rem_x -= 1;
+        } else {
+            cy += step_y;
+            t_max_y += t_delta_y;
+            rem_y -= 1;
+        }
+    }
+    if include_end && let Some(k) = local_index(cx, cy) {
+        visit(k);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim::lidar::beam_angle;
+
+    /// Ranges of a robot at `pose` facing an infinite wall `x = wall_x` (world frame).
+    fn wall_scan(pose: Pose2, wall_x: f32, lidar: &LidarParams) -> [f32; SCAN_BEAMS] {
+        std::array::from_fn(|i| {
+            let a = pose.theta + beam_angle(i);
+            let cos = a.cos();
+            let r = if cos > 1e-6 {
+                (wall_x - pose.x) / cos
+            } else {
+                f32::INFINITY
+            };
+            if r < lidar.range_max {
+                r
+            } else {
+                f32::INFINITY
+            }
+        })
+    }
+
+    #[test]
+    fn wall_is_occupied_space_before_it_free_behind_it_unknown() {
+        let lidar = LidarParams {
+            noise_std: 0.0,
+            ..LidarParams::default()
+        };
+        let pose = Pose2::new(0.01, 0.02, 0.0);
+        let mut g = ScrollingGrid::new(GridParams::default(), pose.x, pose.y);
+        // the wall face in the middle of a cell column: x = 2.025 (cells [2.0, 2.05))
+        let scan = wall_scan(pose, 2.025, &lidar);
+        g.integrate_scan(&scan, pose, &lidar);
+        for k in -20..=20 {
+            let y = 0.025 + k as f64 * 0.05; // |y| < 1 m: beams 0.05 m apart or closer
+            assert!(g.log_odds_at(2.025, y).unwrap() > 0, "wall at y={y}");
+            for x in [0.5, 1.0, 1.5, 1.9] {
+                assert!(g.log_odds_at(x, y).unwrap() < 0, "free at ({x}, {y})");
+            }
+            for x in [2.2, 2.5, 3.0, 5.0] {
+                assert_eq!(g.log_odds_at(x, y), Some(0), "unknown at ({x}, {y})");
+            }
+        }
+        // a single scan gives exactly one update per cell
+        assert_eq!(g.log_odds_at(2.025, 0.025), Some(DEFAULT_L_OCC));
+        assert_eq!(g.log_odds_at(1.0, 0.025), Some(-DEFAULT_L_FREE));
+        // behind the robot: no returns clear 4 m, no further
+        assert!(g.log_odds_at(-3.8, 0.025).unwrap() < 0);
+        assert_eq!(g.log_odds_at(-4.3, 0.025), Some(0));
+        // nothing but the wall column is occupied
+        for iy in 0..H {
+            for ix in 0..W {
+                if g.cell(ix, iy).unwrap() > 0 {
+                    let (x, _) = g.cell_center(ix, iy);
+                    assert!((x - 2.025).abs() < 1e-3, "stray hit at x={x}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn repeated_scans_saturate_at_the_clamps() {
+        let lidar = LidarParams::default();
+        let pose = Pose2::new(0.0, 0.0, 0.3);
+        let mut g = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+        let scan = wall_scan(pose, 1.525, &lidar);
+        for _ in 0..30 {
+            g.integrate_scan(&scan, pose, &lidar);
+        }
+        assert_eq!(g.log_odds_at(1.525, 0.025), Some(DEFAULT_L_MAX));
+        assert_eq!(g.log_odds_at(0.7, 0.025), Some(DEFAULT_L_MIN));
+        assert!(
+            g.cells()
+                .iter()
+                .all(|&c| (DEFAULT_L_MIN..=DEFAULT_L_MAX).contains(&c))
+        );
+        // a saturated free cell reads occupied after one hit
+        assert_eq!(g.log_odds_at(0.725, 0.01), Some(DEFAULT_L_MIN));
+        let ring = [0.725f32; SCAN_BEAMS];
+        g.integrate_scan(&ring, Pose2::new(0.0, 0.0, -std::f32::consts::PI), &lidar);
+        assert_eq!(
+            g.log_odds_at(0.725, 0.01),
+            Some(DEFAULT_L_MIN + DEFAULT_L_OCC)
+        );
+    }
+
+    #[test]
+    fn hostile_ranges_never_panic_and_never_mark_occupied() {
+        let lidar = LidarParams::default();
+        let mut g = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+        let bad = [
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -1.0,
+            -0.0,
+            0.0,
+            0.1, // below range_min
+            12.0,
+            12.000_001,
+            1e9,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+        ];
+        for (k, pose) in [
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(0.3, -0.2, 2.0),
+            Pose2::new(1e-3, 1e-3, -3.1),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let scan: [f32; SCAN_BEAMS] = std::array::from_fn(|i| bad[(i + k) % bad.len()]);
+            g.integrate_scan(&scan, pose, &lidar);
+        }
+        assert!(g.cells().iter().all(|&c| c <= 0), "nothing occupied");
+        assert!(
+            g.cells().iter().any(|&c| c < 0),
+            "no-returns cleared something"
+        );
+        // no return clears no more than 4 m
+        for iy in 0..H {
+            for ix in 0..W {
+                if g.cell(ix, iy).unwrap() < 0 {
+                    let (x, y) = g.cell_center(ix, iy);
+                    assert!((x * x + y * y).sqrt() < 4.0 + 0.5, "({x}, {y})");
+                }
+            }
+        }
+        // an all-NaN scan or a non-finite pose changes nothing
+        let before = *g.cells();
+        g.integrate_scan(&[f32::NAN; SCAN_BEAMS], Pose2::default(), &lidar);
+        g.integrate_scan(&[1.0; SCAN_BEAMS], Pose2::new(f32::NAN, 0.0, 0.0), &lidar);
+        g.integrate_scan(
+            &[1.0; SCAN_BEAMS],
+            Pose2::new(0.0, 0.0, f32::INFINITY),
+            &lidar,
+        );
+        assert!(before == *g.cells());
+    }
+
+    #[test]
+    fn hits_outside_the_grid_only_clear_inside() {
+        let lidar = LidarParams::default();
+        let mut g = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+        // 11 m in every direction: the ends are outside the 12.8 m window
+        g.integrate_scan(&[11.0; SCAN_BEAMS], Pose2::new(0.0, 0.025, 0.0), &lidar);
+        assert!(g.cells().iter().all(|&c| c <= 0));
+        assert_eq!(g.log_odds_at(6.3, 0.025), Some(-DEFAULT_L_FREE));
+    }
+
+    #[test]
+    fn scrolling_keeps_world_content_in_place() {
+        let lidar = LidarParams::default();
+        let mut g = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        g.integrate_scan(&wall_scan(pose, 2.025, &lidar), pose, &lidar);
+        // remember every known cell by world position
+        let known: Vec<((f64, f64), i8)> = (0..H)
+            .flat_map(|iy| (0..W).map(move |ix| (ix, iy)))
+            .filter_map(|(ix, iy)| {
+                let v = g.cell(ix, iy).unwrap();
+                (v != 0).then(|| (g.cell_center(ix, iy), v))
+            })
+            .collect();
+        assert!(known.len() > 1000);
+        let origin = g.origin_cell();
+        assert!(!g.follow(3.0, -3.0), "within a quarter: no scroll");
+        assert!(g.follow(3.4, -1.2), "more than 3.2 m along x: scroll");
+        let moved = g.origin_cell();
+        assert_eq!(moved, (68 - 128, -25 - 128));
+        assert_ne!(moved, origin);
+        let mut kept = 0;
+        for &((x, y), v) in &known {
+            match g.log_odds_at(x, y) {
+                Some(now) => {
+                    assert_eq!(now, v, "({x}, {y})");
+                    kept += 1;
+                }
+                None => assert!(x < g.origin_m().0 + 1e-9 || y > g.origin_m().1 + 12.8 - 1e-9),
+            }
+        }
+        assert!(kept > 500, "{kept}");
+        // cells scrolled in (east edge, south edge) are unknown
+        for k in 0..W {
+            assert_eq!(g.cell(W - 1, k), Some(0));
+            assert_eq!(g.cell(k, 0), Some(0));
+        }
+        // a jump farther than the grid forgets everything
+        assert!(g.follow(100.0, 100.0));
+        assert!(g.cells().iter().all(|&c| c == 0));
+        // and back: scrolling the other way keeps content too
+        let mut h = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+        h.integrate_scan(&wall_scan(pose, 2.025, &lidar), pose, &lidar);
+        assert!(h.follow(-3.3, 3.3));
+        assert_eq!(h.log_odds_at(-0.3, 0.025), Some(-DEFAULT_L_FREE));
+        assert_eq!(h.log_odds_at(2.025, 0.025), Some(DEFAULT_L_OCC));
+    }
+
+    #[test]
+    fn export_matches_the_shared_sample_arithmetic() {
+        let lidar = LidarParams::default();
+        let pose = Pose2::new(-7.31, 2.2, 1.0);
+        let mut g = ScrollingGrid::new(GridParams::default(), pose.x, pose.y);
+        g.integrate_scan(&[1.5; SCAN_BEAMS], pose, &lidar);
+        let mut out = OccupancyGrid::new_boxed();
+        g.write_into(&mut out);
+        assert_eq!((out.width, out.height), (W as u32, H as u32));
+        assert_eq!(out.resolution_m, 0.05);
+        for (x, y) in [(-7.31, 2.2), (-6.0, 2.3), (-7.31, 3.7), (-8.0, 1.0)] {
+            let a = g.world_to_cell(x, y).unwrap();
+            assert_eq!(out.world_to_cell(x, y), Some(a));
+            assert_eq!(out.cell(a.0, a.1), g.cell(a.0, a.1));
+        }
+        assert!(out.cells == *g.cells());
+    }
+
+    #[test]
+    fn probability_is_logistic_in_scaled_log_odds() {
+        assert!((probability(0) - 0.5).abs() < 1e-6);
+        assert!((probability(DEFAULT_L_OCC) - 0.90).abs() < 0.005);
+        assert!((probability(-DEFAULT_L_FREE) - 0.40).abs() < 0.005);
+        assert!((probability(DEFAULT_L_MIN) - 0.12).abs() < 0.005);
+        assert!((probability(DEFAULT_L_MAX) - 0.95).abs() < 0.005);
+        assert!(probability(i8::MIN) > 0.0 && probability(i8::MAX) < 1.0);
+    }
+
+    #[test]
+    fn floor_matches_std() {
+        for v in [-2.5f32, -2.0, -1e-7, 0.0, 1e-7, 0.999, 1.0, 255.99, -0.5] {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+        }
+    }
+}

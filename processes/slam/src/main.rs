@@ -1,0 +1,167 @@
+//! `floe-slam`: SLAM-lite as a process.
+//!
+//! Subscribes `scan`, `odom` and `episode`; publishes `pose_estimate`,
+//! `trajectory_occupancy` (the five Priority and Support values) and `grid` (64 KiB,
+//! written in place into the loaned sample). It steps once per odometry sample, with the
+//! scan of the same tick (matched by origin stamp), and starts a fresh map each episode.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use floe_slam::{Slam, SlamConfig};
+use shared_types::alloc_count::{CountingAlloc, LoopStats};
+use shared_types::iceoryx2::prelude::SignalHandlingMode;
+use shared_types::runtime::{Shutdown, WaitMode, Waiter};
+use shared_types::{
+    EpisodeStatus, FloeNode, Header, IpcError, LaserScan, Namespace, OccupancyGrid, Pose2D, Topic,
+    TrajectoryOccupancy, monotonic_ns,
+};
+use sim::geometry::Pose2;
+use sim::scenario::Scenario;
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+/// Steps before allocation counting starts (connections settle).
+const WARMUP_TICKS: u64 = 5;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "floe-slam",
+    version,
+    about = "SLAM-lite (occupancy grid + Priority/Support trajectory occupancy) as a floe process"
+)]
+struct Args {
+    /// Topic namespace (default: $FLOE_NS, else "default").
+    #[arg(long)]
+    ns: Option<String>,
+    /// The scenario whose robot and sensor parameters SLAM-lite uses.
+    #[arg(long, default_value = "paper-case1")]
+    scenario: String,
+    /// Publish the grid every N steps (it is 64 KiB; the trajectory values go out every step).
+    #[arg(long, default_value_t = 1)]
+    grid_every: u64,
+    /// Poll (yielding) instead of sleeping on events.
+    #[arg(long)]
+    busy_poll: bool,
+    /// Write steady-state loop statistics (ticks, heap allocations, resident memory) as JSON here at exit.
+    #[arg(long)]
+    stats: Option<std::path::PathBuf>,
+}
+
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), String> {
+    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+    if args.grid_every == 0 {
+        return Err("--grid-every must be at least 1".into());
+    }
+    let mut slam = Slam::new(
+        SlamConfig::default(),
+        scenario.lidar,
+        scenario.robot,
+        scenario.start,
+    )
+    .map_err(|e| e.to_string())?;
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    let node = FloeNode::builder("floe-slam")
+        .namespace(ns)
+        .signal_handling(SignalHandlingMode::Disabled)
+        .create()
+        .map_err(|e| e.to_string())?;
+    let ipc = |e: IpcError| e.to_string();
+    let scans = node.subscriber::<LaserScan>().map_err(ipc)?;
+    let odoms = node.subscriber_on::<Pose2D>(Topic::Odom).map_err(ipc)?;
+    let episodes = node.subscriber::<EpisodeStatus>().map_err(ipc)?;
+    let waiter = Waiter::new(
+        node.listener_on(Topic::Odom).map_err(ipc)?,
+        WaitMode::from_busy_poll(args.busy_poll),
+    );
+    let pose_out = node
+        .publisher_on::<Pose2D>(Topic::PoseEstimate)
+        .map_err(ipc)?;
+    let occ_out = node.publisher::<TrajectoryOccupancy>().map_err(ipc)?;
+    let grid_out = node.publisher::<OccupancyGrid>().map_err(ipc)?;
+    let sent = || pose_out.sent() + occ_out.sent() + grid_out.sent();
+
+    let mut scan = Box::new([f32::INFINITY; sim::lidar::SCAN_BEAMS]);
+    let mut scan_origin = 0u64;
+    let mut episode: Option<u32> = None;
+    let mut steps = 0u64;
+    while !shutdown.requested() {
+        waiter.wait(Duration::from_millis(100)).map_err(ipc)?;
+        while let Some(odom) = odoms.receive().map_err(ipc)? {
+            let origin = odom.header.origin_stamp_ns;
+            while scan_origin != origin {
+                match scans.receive().map_err(ipc)? {
+                    Some(s) => {
+                        scan.copy_from_slice(&s.ranges);
+                        scan_origin = s.header.origin_stamp_ns;
+                    }
+                    None => break,
+                }
+            }
+            if scan_origin != origin {
+                continue; // the scan of this tick was lost: skip the tick rather than mix ticks
+            }
+            let pose = Pose2::new(odom.x as f32, odom.y as f32, odom.theta as f32);
+            while let Some(st) = episodes.receive().map_err(ipc)? {
+                if episode != Some(st.episode) {
+                    episode = Some(st.episode);
+                    slam.reset(pose);
+                }
+            }
+            steps += 1;
+            if steps == WARMUP_TICKS {
+                stats.start(sent());
+            }
+            stats.tick();
+            let out = slam.step(&scan, pose);
+            let caused = Header::caused_by(monotonic_ns(), &odom.header);
+            pose_out
+                .publish_with(|p| {
+                    p.header = caused;
+                    p.x = out.pose.x as f64;
+                    p.y = out.pose.y as f64;
+                    p.theta = out.pose.theta as f64;
+                    p.v = odom.v;
+                    p.omega = odom.omega;
+                })
+                .map_err(ipc)?;
+            occ_out
+                .publish_with(|o| {
+                    o.header = caused;
+                    out.write_into(o);
+                })
+                .map_err(ipc)?;
+            if steps % args.grid_every == 0 {
+                grid_out
+                    .publish_with(|g| {
+                        g.header = caused;
+                        slam.write_grid(g);
+                    })
+                    .map_err(ipc)?;
+            }
+        }
+    }
+    stats.stop(sent());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let shutdown = Shutdown::install();
+    let mut stats = LoopStats::new("floe-slam");
+    let result = run(&args, &shutdown, &mut stats);
+    if let Some(path) = &args.stats {
+        if let Err(e) = stats.write(path) {
+            eprintln!("floe-slam: error: cannot write {}: {e}", path.display());
+        }
+    }
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("floe-slam: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,218 @@
+//! Harness for process-level tests: find (and if need be build) the floe binaries, start
+//! them in a namespace of their own, and stop every one of them when the guard drops,
+//! pass or fail.
+//!
+//! ```no_run
+//! let mut stack = floe_tests::Processes::new("doc");
+//! stack.spawn("floe-drive", &["--scenario", "club-room"]);
+//! // ... the guard sends SIGINT, then SIGKILL, to everything it started
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+/// The workspace's target directory (the test binary lives in `target/<profile>/deps`).
+pub fn target_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps")
+        .to_path_buf()
+}
+
+const BINARIES: [&str; 5] = ["floe-sim", "floe-drive", "floe-slam", "floe-policy", "floe"];
+const PACKAGES: [&str; 5] = ["floe-sim", "floe-drive", "floe-slam", "floe-policy", "floe"];
+
+/// The path of a floe binary, built once per test process with the cargo that runs the
+/// tests (so `cargo test` alone is enough on a fresh clone).
+pub fn bin(name: &str) -> PathBuf {
+    static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
+    let built = BUILT.get_or_init(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let profile = target_dir()
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut cmd = Command::new(cargo);
+        cmd.arg("build").arg("--bins").arg("--quiet");
+        if profile == "release" {
+            cmd.arg("--release");
+        }
+        for p in PACKAGES {
+            cmd.arg("-p").arg(p);
+        }
+        match cmd.status() {
+            Ok(s) if s.success() => Ok(()),
+            Ok(s) => Err(format!("cargo build of the floe binaries failed: {s}")),
+            Err(e) => Err(format!("cannot run cargo to build the floe binaries: {e}")),
+        }
+    });
+    if let Err(e) = built {
+        panic!("{e}");
+    }
+    assert!(BINARIES.contains(&name), "unknown floe binary {name}");
+    target_dir().join(name)
+}
+
+/// A namespace no other test (in this or another test process) uses.
+pub fn unique_ns(tag: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t{}-{}-{}",
+        std::process::id(),
+        tag,
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// A scratch directory, removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("floe-{}", unique_ns(tag)));
+        std::fs::create_dir_all(&p).expect("temp dir");
+        Self(p)
+    }
+
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.0.join(file)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Processes started by a test; all stopped on drop.
+pub struct Processes {
+    pub ns: String,
+    children: Mutex<Vec<(String, Child)>>,
+}
+
+impl Processes {
+    pub fn new(tag: &str) -> Self {
+        Self {
+            ns: unique_ns(tag),
+            children: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Starts `name` with `--ns <ns>` and `args`; stdout piped, stderr inherited.
+    pub fn spawn(&mut self, name: &str, args: &[&str]) -> u32 {
+        let child = Command::new(bin(name))
+            .arg("--ns")
+            .arg(&self.ns)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        let pid = child.id();
+        self.children
+            .lock()
+            .unwrap()
+            .push((name.to_string(), child));
+        pid
+    }
+
+    /// Waits for `name` to exit (up to `timeout`) and returns its exit code and stdout.
+    pub fn wait_output(&mut self, name: &str, timeout: Duration) -> (Option<i32>, String) {
+        let mut children = self.children.lock().unwrap();
+        let i = children
+            .iter()
+            .position(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("{name} was not started"));
+        let (_, mut child) = children.remove(i);
+        drop(children);
+        let deadline = Instant::now() + timeout;
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) => break,
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(10))
+                }
+                _ => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    panic!("{name} did not exit within {timeout:?}");
+                }
+            }
+        }
+        let out = child.wait_with_output().expect("child output");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+        )
+    }
+
+    /// SIGINT to everything still running (reverse start order), then SIGKILL after `grace`.
+    pub fn stop_all(&mut self, grace: Duration) -> Vec<(String, Option<i32>)> {
+        let mut children = std::mem::take(&mut *self.children.lock().unwrap());
+        for (_, c) in children.iter().rev() {
+            signal(c.id(), "INT");
+        }
+        let deadline = Instant::now() + grace;
+        let mut codes = Vec::new();
+        for (name, c) in children.iter_mut() {
+            loop {
+                match c.try_wait() {
+                    Ok(Some(s)) => {
+                        codes.push((name.clone(), s.code()));
+                        break;
+                    }
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(5))
+                    }
+                    _ => {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        codes.push((name.clone(), None));
+                        break;
+                    }
+                }
+            }
+        }
+        codes
+    }
+}
+
+/// Sends a signal by name with kill(1) (no `unsafe` for libc's kill in test code).
+pub fn signal(pid: u32, sig: &str) {
+    let _ = Command::new("kill")
+        .arg(format!("-{sig}"))
+        .arg(pid.to_string())
+        .status();
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        self.stop_all(Duration::from_secs(3));
+    }
+}
+
+/// Parses the trajectory CSV `floe-sim --trajectory` writes.
+pub fn read_trajectory(path: &Path) -> Vec<(u32, u64, [f32; 3])> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                [
+                    f[2].parse().unwrap(),
+                    f[3].parse().unwrap(),
+                    f[4].parse().unwrap(),
+                ],
+            )
+        })
+        .collect()
+}
