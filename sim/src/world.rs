@@ -166,7 +166,9 @@ impl World {
 
     /// Simulated time since the episode started, seconds.
     pub fn sim_time(&self) -> f64 {
-        self.tick as f64 * self.scenario.dt as f64
+        // The period as written (0.1, not 0.1f32 = 0.100000001490116): microsecond-rounded.
+        let dt = (self.scenario.dt as f64 * 1e6).round() / 1e6;
+        self.tick as f64 * dt
     }
 
     /// Ground-truth pose.

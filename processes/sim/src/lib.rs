@@ -298,7 +298,7 @@ mod tests {
         lat.record_ns(70_000);
         core.fill_status(&mut st, &lat.summary());
         assert_eq!(st.ticks, 20);
-        assert!((st.sim_time_s - 2.0).abs() < 1e-9);
+        assert!((st.sim_time_s - 2.0).abs() < 1e-9, "{}", st.sim_time_s);
         assert!(st.path_length_m > 0.2);
         let sum = core.summary(&lat);
         assert_eq!(sum.outcome, "running");
