@@ -23,6 +23,7 @@ pub mod builtin;
 pub mod collision;
 pub mod env;
 pub mod episode;
+pub mod file_error;
 pub mod geometry;
 pub mod kinematics;
 pub mod lidar;

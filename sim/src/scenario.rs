@@ -92,48 +92,8 @@ pub struct Scenario {
 /// Thickness of the walls floe adds along the world's edges, metres.
 pub const BOUNDARY_WALL_THICKNESS: f32 = 0.2;
 
-/// What went wrong with a scenario, and where.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}", self.render())]
-pub struct ScenarioError {
-    /// The file (or built-in name) at fault.
-    pub file: String,
-    /// 1-based line, where known.
-    pub line: Option<usize>,
-    /// 1-based column, where known.
-    pub column: Option<usize>,
-    /// The field at fault, e.g. `obstacle[2].size`.
-    pub field: Option<String>,
-    pub message: String,
-}
-
-impl ScenarioError {
-    fn render(&self) -> String {
-        let mut s = self.file.clone();
-        if let Some(l) = self.line {
-            s.push_str(&format!(":{l}"));
-            if let Some(c) = self.column {
-                s.push_str(&format!(":{c}"));
-            }
-        }
-        s.push_str(": ");
-        if let Some(f) = &self.field {
-            s.push_str(&format!("field `{f}`: "));
-        }
-        s.push_str(&self.message);
-        s
-    }
-
-    pub(crate) fn plain(file: &str, message: impl Into<String>) -> Self {
-        Self {
-            file: file.to_string(),
-            line: None,
-            column: None,
-            field: None,
-            message: message.into(),
-        }
-    }
-}
+/// What went wrong with a scenario, and where (file, line, column, field).
+pub type ScenarioError = crate::file_error::FileError;
 
 // ---- the file format -------------------------------------------------------------------
 
@@ -245,23 +205,6 @@ struct FileEpisode {
 
 // ---- parsing and validation ------------------------------------------------------------
 
-/// Line and column (1-based) of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(offset, |nl| offset - nl - 1) + 1;
-    (line, col)
-}
-
-/// The key written on the line of a span, if the line is `key = value`.
-fn key_on_line(text: &str, line: usize) -> Option<String> {
-    let l = text.lines().nth(line.checked_sub(1)?)?;
-    let (key, _) = l.split_once('=')?;
-    let key = key.trim();
-    (!key.is_empty() && !key.starts_with('#')).then(|| key.trim_matches('"').to_string())
-}
-
 struct Checker<'a> {
     file: &'a str,
     text: &'a str,
@@ -269,14 +212,7 @@ struct Checker<'a> {
 
 impl Checker<'_> {
     fn at(&self, span: std::ops::Range<usize>, field: String, message: String) -> ScenarioError {
-        let (line, column) = line_col(self.text, span.start);
-        ScenarioError {
-            file: self.file.to_string(),
-            line: Some(line),
-            column: Some(column),
-            field: Some(field),
-            message,
-        }
+        ScenarioError::at_span(self.file, self.text, span, Some(field), message)
     }
 
     fn finite(
@@ -340,23 +276,8 @@ fn inside(p: Vec2, width: f32, height: f32) -> bool {
 impl Scenario {
     /// Parses and validates scenario TOML. `file` names the source in error messages.
     pub fn from_toml_str(file: &str, text: &str) -> Result<Self, ScenarioError> {
-        let raw: FileScenario = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_col(text, s.start))
-                .map_or((None, None), |(l, c)| (Some(l), Some(c)));
-            let message = e.message().trim().to_string();
-            let field = line
-                .and_then(|l| key_on_line(text, l))
-                .filter(|k| !message.contains(&format!("`{k}`")));
-            ScenarioError {
-                file: file.to_string(),
-                line,
-                column,
-                field,
-                message,
-            }
-        })?;
+        let raw: FileScenario =
+            toml::from_str(text).map_err(|e| ScenarioError::from_toml(file, text, &e))?;
         let c = Checker { file, text };
 
         let world_span = raw.world.span();

@@ -23,8 +23,25 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const BINARIES: [&str; 5] = ["floe-sim", "floe-drive", "floe-slam", "floe-policy", "floe"];
-const PACKAGES: [&str; 5] = ["floe-sim", "floe-drive", "floe-slam", "floe-policy", "floe"];
+const BINARIES: [&str; 8] = [
+    "floe-sim",
+    "floe-drive",
+    "floe-slam",
+    "floe-policy",
+    "floe",
+    "floe-launch",
+    "floe-up",
+    "floe-scenario",
+];
+const PACKAGES: [&str; 7] = [
+    "floe-sim",
+    "floe-drive",
+    "floe-slam",
+    "floe-policy",
+    "floe",
+    "floe-launch",
+    "floe-scenario",
+];
 
 /// The path of a floe binary, built once per test process with the cargo that runs the
 /// tests (so `cargo test` alone is enough on a fresh clone).
@@ -101,6 +118,25 @@ impl Processes {
             ns: unique_ns(tag),
             children: Mutex::new(Vec::new()),
         }
+    }
+
+    /// Runs a floe command to completion (no namespace flag added): exit code, stdout, stderr.
+    pub fn run_to_end(
+        name: &str,
+        args: &[&str],
+        env: &[(&str, &str)],
+    ) -> (Option<i32>, String, String) {
+        let out = Command::new(bin(name))
+            .args(args)
+            .envs(env.iter().copied())
+            .stdin(Stdio::null())
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run {name}: {e}"));
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     }
 
     /// Starts `name` with `--ns <ns>` and `args`; stdout piped, stderr inherited.

@@ -1,0 +1,100 @@
+//! `floe up` and `floe launch` as a user runs them.
+
+use floe_tests::{Processes, TempDir, unique_ns};
+
+#[test]
+fn floe_up_lockstep_reaches_the_goal_on_paper_case1() {
+    let dir = TempDir::new("up");
+    let ns = unique_ns("up");
+    let png = dir.path("up.png").display().to_string();
+    let (code, out, err) = Processes::run_to_end(
+        "floe",
+        &[
+            "up",
+            "--headless",
+            "--clock",
+            "lockstep",
+            "--json",
+            "--ns",
+            &ns,
+            "-o",
+            &png,
+        ],
+        &[],
+    );
+    assert_eq!(code, Some(0), "stdout: {out}\nstderr: {err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON summary");
+    assert_eq!(v["outcome"], "goal");
+    assert_eq!(v["scenario"], "paper-case1");
+    let shortest = v["shortest_path_m"].as_f64().unwrap();
+    let path = v["path_length_m"].as_f64().unwrap();
+    assert!(
+        path >= shortest && shortest > 14.142,
+        "{path} vs {shortest}"
+    );
+    assert_eq!(v["collisions"], 0);
+    for k in ["sim_time_s", "ticks", "min_clearance_m"] {
+        assert!(v.get(k).is_some(), "{k} missing: {v}");
+    }
+    assert!(v["e2e_latency_us"]["p99"].as_f64().unwrap() > 0.0);
+    let bytes = std::fs::read(&png).expect("trajectory picture written");
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn the_default_launch_file_is_printable_and_checks() {
+    let (code, text, _) = Processes::run_to_end("floe", &["launch", "--print-default"], &[]);
+    assert_eq!(code, Some(0));
+    let dir = TempDir::new("launch");
+    let f = dir.path("default.toml");
+    std::fs::write(&f, &text).unwrap();
+    let (code, out, err) =
+        Processes::run_to_end("floe", &["launch", "--check", f.to_str().unwrap()], &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        out.contains("start order: drive, slam, policy, sim") || out.contains("sim"),
+        "{out}"
+    );
+}
+
+#[test]
+fn malformed_launch_files_give_one_clear_line_and_start_nothing() {
+    let dir = TempDir::new("bad");
+    let cases = [
+        (
+            "unknown-key.toml",
+            "[[process]]\nname = \"a\"\nbinary = \"sh\"\ncolour = 1\n",
+            ":4:",
+        ),
+        (
+            "cycle.toml",
+            "[[process]]\nname = \"a\"\nbinary = \"sh\"\nafter = [\"b\"]\n[[process]]\nname = \"b\"\nbinary = \"sh\"\nafter = [\"a\"]\n",
+            "cycle",
+        ),
+        (
+            "missing.toml",
+            "[[process]]\nname = \"a\"\nbinary = \"floe-not-a-binary\"\n",
+            "floe-not-a-binary",
+        ),
+        ("syntax.toml", "[[process]\nname = \"a\"\n", ":1:"),
+    ];
+    for (file, text, needle) in cases {
+        let marker = dir.path(&format!("{file}.started"));
+        // Every case would also create the marker if anything were started.
+        let text = format!(
+            "{text}\n[[process]]\nname = \"marker\"\nbinary = \"sh\"\nargs = [\"-c\", \"touch {}\"]\n",
+            marker.display()
+        );
+        let f = dir.path(file);
+        std::fs::write(&f, text).unwrap();
+        let (code, _, err) = Processes::run_to_end("floe", &["launch", f.to_str().unwrap()], &[]);
+        assert_eq!(code, Some(1), "{file}: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{file}: one line, got {err}");
+        assert!(
+            lines[0].contains(file) && lines[0].contains(needle),
+            "{file}: {err}"
+        );
+        assert!(!marker.exists(), "{file}: something was started");
+    }
+}

@@ -1,0 +1,550 @@
+//! Supervision: start the processes of a [`LaunchPlan`] in order once their dependencies
+//! are ready, multiplex their output line by line, restart them by policy with back-off,
+//! and shut everything down (SIGINT in reverse start order, SIGTERM after the grace
+//! period, SIGKILL after that) on Ctrl-C or when a critical process ends.
+//!
+//! Each child runs in its own process group, so a terminal's Ctrl-C reaches only the
+//! supervisor, which then stops the children in order, and signals reach a child's own
+//! children too.
+//!
+//! ```no_run
+//! use floe_launch::{launch_file, supervisor::{run, Options}};
+//! let plan = launch_file::load("stack.toml".as_ref(), &[]).unwrap();
+//! let report = run(&plan, &Options::default(), &shared_types::runtime::Shutdown::install(), &mut |_, _, _| {});
+//! println!("{}", report.table());
+//! std::process::exit(report.exit_code());
+//! ```
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::{Duration, Instant};
+
+use nix::sys::signal::{Signal, killpg};
+use nix::unistd::Pid;
+use shared_types::runtime::Shutdown;
+use shared_types::{FloeNode, Namespace};
+
+use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
+
+/// Which output stream a line came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    Stdout,
+    Stderr,
+}
+
+/// How the supervisor prints.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Colour the process prefixes (when printing to a terminal).
+    pub color: bool,
+    /// Do not print the children's lines (the hook still sees them).
+    pub quiet: bool,
+    /// Print only the children's stderr (stdout goes to the hook and log files only).
+    pub stderr_only: bool,
+}
+
+/// How a process stands at the end of the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProcessReport {
+    pub name: String,
+    pub critical: bool,
+    pub restarts: u32,
+    /// How its last run ended; `None` if it never started.
+    pub exit: Option<ExitDesc>,
+    pub run_time: Duration,
+}
+
+/// An exit: a code, or the signal that ended it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExitDesc {
+    Code(i32),
+    Signal(i32),
+}
+
+impl ExitDesc {
+    fn of(s: ExitStatus) -> Self {
+        use std::os::unix::process::ExitStatusExt;
+        match (s.code(), s.signal()) {
+            (Some(c), _) => Self::Code(c),
+            (None, Some(sig)) => Self::Signal(sig),
+            (None, None) => Self::Code(-1),
+        }
+    }
+
+    pub fn success(self) -> bool {
+        self == Self::Code(0)
+    }
+}
+
+impl std::fmt::Display for ExitDesc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Code(c) => write!(f, "exit {c}"),
+            Self::Signal(s) => match Signal::try_from(*s) {
+                Ok(sig) => write!(f, "killed by {sig}"),
+                Err(_) => write!(f, "killed by signal {s}"),
+            },
+        }
+    }
+}
+
+/// Why the run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunOutcome {
+    /// A critical process ended for good.
+    CriticalExited { name: String, exit: ExitDesc },
+    /// Ctrl-C (or SIGTERM) to the supervisor.
+    Interrupted,
+    /// Every process ended for good.
+    AllExited,
+    /// A process did not become ready in time.
+    NotReady { name: String },
+    /// A process could not be started.
+    SpawnFailed { name: String, error: String },
+}
+
+/// The run's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    pub processes: Vec<ProcessReport>,
+    pub outcome: RunOutcome,
+    /// Processes that did not stop by SIGINT within the grace period.
+    pub escalated: Vec<String>,
+    pub shutdown_time: Duration,
+}
+
+impl RunReport {
+    /// The supervisor's exit status: the critical process's own code (0 = success),
+    /// 128 + signal, 130 when interrupted, 1 when the stack could not run.
+    pub fn exit_code(&self) -> i32 {
+        match &self.outcome {
+            RunOutcome::CriticalExited {
+                exit: ExitDesc::Code(c),
+                ..
+            } => *c,
+            RunOutcome::CriticalExited {
+                exit: ExitDesc::Signal(s),
+                ..
+            } => 128 + s,
+            RunOutcome::Interrupted => 130,
+            RunOutcome::AllExited => {
+                if self
+                    .processes
+                    .iter()
+                    .all(|p| p.exit.is_none_or(ExitDesc::success))
+                {
+                    0
+                } else {
+                    1
+                }
+            }
+            RunOutcome::NotReady { .. } | RunOutcome::SpawnFailed { .. } => 1,
+        }
+    }
+
+    /// One line saying why the run ended.
+    pub fn reason(&self) -> String {
+        match &self.outcome {
+            RunOutcome::CriticalExited { name, exit } => {
+                format!("critical process {name} ended ({exit}); stack stopped")
+            }
+            RunOutcome::Interrupted => "interrupted; stack stopped".into(),
+            RunOutcome::AllExited => "every process ended".into(),
+            RunOutcome::NotReady { name } => {
+                format!("{name} did not become ready in time; stack stopped")
+            }
+            RunOutcome::SpawnFailed { name, error } => {
+                format!("cannot start {name}: {error}; stack stopped")
+            }
+        }
+    }
+
+    /// The summary table: each process, its restarts, how it ended, how long it ran.
+    pub fn table(&self) -> String {
+        let w = self
+            .processes
+            .iter()
+            .map(|p| p.name.len())
+            .max()
+            .unwrap_or(7)
+            .max(7);
+        let mut s = format!("{:w$}  restarts  {:<22}  run time\n", "process", "exit");
+        for p in &self.processes {
+            let exit = match p.exit {
+                Some(e) => e.to_string(),
+                None => "not started".into(),
+            };
+            let exit = if p.critical {
+                format!("{exit} (critical)")
+            } else {
+                exit
+            };
+            s.push_str(&format!(
+                "{:w$}  {:>8}  {:<22}  {:.1} s\n",
+                p.name,
+                p.restarts,
+                exit,
+                p.run_time.as_secs_f64()
+            ));
+        }
+        s.push_str(&self.reason());
+        s
+    }
+}
+
+enum State {
+    Pending,
+    Running {
+        child: Child,
+        since: Instant,
+        ready: bool,
+    },
+    Waiting {
+        until: Instant,
+    },
+    Done,
+}
+
+struct Slot<'a> {
+    spec: &'a ProcessSpec,
+    state: State,
+    restarts: u32,
+    exit: Option<ExitDesc>,
+    run_time: Duration,
+    log: Option<std::fs::File>,
+}
+
+struct Line {
+    slot: usize,
+    stream: Stream,
+    text: String,
+}
+
+const COLORS: [&str; 6] = ["36", "33", "35", "32", "34", "31"];
+
+fn spawn(spec: &ProcessSpec, slot: usize, tx: &Sender<Line>) -> std::io::Result<Child> {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(&spec.binary);
+    cmd.args(&spec.args)
+        .envs(spec.env.iter().map(|(k, v)| (k, v)))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    if let Some(d) = &spec.cwd {
+        cmd.current_dir(d);
+    }
+    let mut child = cmd.spawn()?;
+    if let Some(out) = child.stdout.take() {
+        pump(out, slot, Stream::Stdout, tx.clone());
+    }
+    if let Some(err) = child.stderr.take() {
+        pump(err, slot, Stream::Stderr, tx.clone());
+    }
+    Ok(child)
+}
+
+fn pump(r: impl std::io::Read + Send + 'static, slot: usize, stream: Stream, tx: Sender<Line>) {
+    std::thread::spawn(move || {
+        for line in BufReader::new(r).lines() {
+            let Ok(text) = line else { break };
+            if tx.send(Line { slot, stream, text }).is_err() {
+                break;
+            }
+        }
+    });
+}
+
+fn signal_group(child: &Child, sig: Signal) {
+    // The child leads its own process group (process_group(0)); pgid == pid.
+    let _ = killpg(Pid::from_raw(child.id() as i32), sig);
+}
+
+struct Printer<'h> {
+    opts: Options,
+    width: usize,
+    hook: &'h mut dyn FnMut(&ProcessSpec, Stream, &str),
+}
+
+impl Printer<'_> {
+    fn print(&mut self, slots: &mut [Slot], line: Line) {
+        let slot = &mut slots[line.slot];
+        (self.hook)(slot.spec, line.stream, &line.text);
+        if let Some(f) = slot.log.as_mut() {
+            let _ = writeln!(f, "{}", line.text);
+        }
+        if self.opts.quiet || (self.opts.stderr_only && line.stream == Stream::Stdout) {
+            return;
+        }
+        let name = &slot.spec.name;
+        let prefix = if self.opts.color {
+            format!(
+                "\x1b[{}m{name:>w$} |\x1b[0m ",
+                COLORS[line.slot % COLORS.len()],
+                w = self.width
+            )
+        } else {
+            format!("{name:>w$} | ", w = self.width)
+        };
+        let mut out = std::io::stderr().lock();
+        let _ = writeln!(out, "{prefix}{}", line.text);
+    }
+
+    fn drain(&mut self, slots: &mut [Slot], rx: &Receiver<Line>, wait: Duration) {
+        if let Ok(l) = rx.recv_timeout(wait) {
+            self.print(slots, l);
+        }
+        while let Ok(l) = rx.try_recv() {
+            self.print(slots, l);
+        }
+    }
+}
+
+fn is_ready(spec: &ProcessSpec, node: Option<&FloeNode>) -> bool {
+    spec.ready_topics.is_empty()
+        || node.is_some_and(|n| {
+            spec.ready_topics
+                .iter()
+                .all(|t| n.port_counts(*t).is_some_and(|c| c.publishers > 0))
+        })
+}
+
+/// Runs the plan to its end. `hook` sees every line of every child (for `floe up`).
+pub fn run(
+    plan: &LaunchPlan,
+    opts: &Options,
+    shutdown: &Shutdown,
+    hook: &mut dyn FnMut(&ProcessSpec, Stream, &str),
+) -> RunReport {
+    let (tx, rx) = channel::<Line>();
+    let node = if plan.processes.iter().any(|p| !p.ready_topics.is_empty()) {
+        Namespace::new(&plan.namespace).ok().and_then(|ns| {
+            FloeNode::builder("floe-launch")
+                .namespace(ns)
+                .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
+                .create()
+                .ok()
+        })
+    } else {
+        None
+    };
+    if let Some(dir) = &plan.log_dir {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    let mut slots: Vec<Slot> = plan
+        .processes
+        .iter()
+        .map(|spec| Slot {
+            spec,
+            state: State::Pending,
+            restarts: 0,
+            exit: None,
+            run_time: Duration::ZERO,
+            log: plan
+                .log_dir
+                .as_ref()
+                .and_then(|d| std::fs::File::create(d.join(format!("{}.log", spec.name))).ok()),
+        })
+        .collect();
+    let mut printer = Printer {
+        opts: opts.clone(),
+        width: plan
+            .processes
+            .iter()
+            .map(|p| p.name.len())
+            .max()
+            .unwrap_or(4),
+        hook,
+    };
+
+    let outcome = 'run: loop {
+        printer.drain(&mut slots, &rx, Duration::from_millis(10));
+        if shutdown.requested() {
+            break RunOutcome::Interrupted;
+        }
+        let now = Instant::now();
+        // Start what is due, in start order.
+        for &i in &plan.start_order {
+            let due = match &slots[i].state {
+                State::Pending => slots[i]
+                    .spec
+                    .after
+                    .iter()
+                    .all(|&j| matches!(slots[j].state, State::Running { ready: true, .. })),
+                State::Waiting { until } => now >= *until,
+                _ => false,
+            };
+            if !due {
+                continue;
+            }
+            if matches!(slots[i].state, State::Waiting { .. }) {
+                // The previous run may have died without cleaning up its iceoryx2 node.
+                let _ = shared_types::cleanup_dead_nodes(None);
+                slots[i].restarts += 1;
+            }
+            match spawn(slots[i].spec, i, &tx) {
+                Ok(child) => {
+                    slots[i].state = State::Running {
+                        child,
+                        since: Instant::now(),
+                        ready: false,
+                    }
+                }
+                Err(e) => {
+                    break 'run RunOutcome::SpawnFailed {
+                        name: slots[i].spec.name.clone(),
+                        error: e.to_string(),
+                    };
+                }
+            }
+        }
+        // Readiness and exits.
+        for i in 0..slots.len() {
+            let spec = slots[i].spec;
+            let State::Running {
+                child,
+                since,
+                ready,
+            } = &mut slots[i].state
+            else {
+                continue;
+            };
+            if !*ready {
+                if is_ready(spec, node.as_ref()) {
+                    *ready = true;
+                } else if since.elapsed() > spec.ready_timeout {
+                    break 'run RunOutcome::NotReady {
+                        name: spec.name.clone(),
+                    };
+                }
+            }
+            let Ok(Some(status)) = child.try_wait() else {
+                continue;
+            };
+            let exit = ExitDesc::of(status);
+            let ran = since.elapsed();
+            let slot = &mut slots[i];
+            slot.exit = Some(exit);
+            slot.run_time += ran;
+            let again = match spec.restart {
+                Restart::Never => false,
+                Restart::OnFailure => !exit.success(),
+                Restart::Always => true,
+            } && slot.restarts < spec.max_restarts;
+            if again {
+                let backoff = spec
+                    .restart_delay
+                    .mul_f64(2f64.powi(slot.restarts.min(16) as i32));
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "floe launch: {} ended ({exit}); restarting in {:.2} s ({}/{})",
+                    spec.name,
+                    backoff.as_secs_f64(),
+                    slot.restarts + 1,
+                    spec.max_restarts
+                );
+                slot.state = State::Waiting {
+                    until: Instant::now() + backoff,
+                };
+            } else {
+                slot.state = State::Done;
+                if spec.critical {
+                    break 'run RunOutcome::CriticalExited {
+                        name: spec.name.clone(),
+                        exit,
+                    };
+                }
+            }
+        }
+        if slots.iter().all(|s| matches!(s.state, State::Done)) {
+            break RunOutcome::AllExited;
+        }
+    };
+
+    // Shutdown: SIGINT in reverse start order, then SIGTERM, then SIGKILL.
+    let stop_started = Instant::now();
+    let mut escalated = Vec::new();
+    for &i in plan.start_order.iter().rev() {
+        if let State::Running { child, .. } = &slots[i].state {
+            signal_group(child, Signal::SIGINT);
+        }
+        if matches!(slots[i].state, State::Waiting { .. } | State::Pending) {
+            slots[i].state = State::Done;
+        }
+    }
+    for (phase, limit) in [
+        (Signal::SIGTERM, plan.grace_period),
+        (Signal::SIGKILL, plan.term_timeout),
+        (Signal::SIGKILL, Duration::from_secs(5)),
+    ] {
+        let phase_start = Instant::now();
+        loop {
+            let mut running = false;
+            for s in slots.iter_mut() {
+                if let State::Running { child, since, .. } = &mut s.state {
+                    match child.try_wait() {
+                        Ok(Some(status)) => {
+                            s.exit = Some(ExitDesc::of(status));
+                            s.run_time += since.elapsed();
+                            s.state = State::Done;
+                        }
+                        _ => running = true,
+                    }
+                }
+            }
+            if !running {
+                break;
+            }
+            if phase_start.elapsed() >= limit {
+                for s in slots.iter() {
+                    if let State::Running { child, .. } = &s.state {
+                        if phase == Signal::SIGTERM {
+                            escalated.push(s.spec.name.clone());
+                        }
+                        signal_group(child, phase);
+                    }
+                }
+                break;
+            }
+            printer.drain(&mut slots, &rx, Duration::from_millis(5));
+        }
+    }
+    // Reap anything left (after SIGKILL this returns at once) and flush output.
+    for s in slots.iter_mut() {
+        if let State::Running { child, since, .. } = &mut s.state {
+            if let Ok(status) = child.wait() {
+                s.exit = Some(ExitDesc::of(status));
+            }
+            s.run_time += since.elapsed();
+            s.state = State::Done;
+        }
+    }
+    drop(tx);
+    let drain_until = Instant::now() + Duration::from_millis(200);
+    while Instant::now() < drain_until {
+        match rx.recv_timeout(Duration::from_millis(20)) {
+            Ok(l) => printer.print(&mut slots, l),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(_) => {}
+        }
+    }
+    drop(node);
+    let _ = shared_types::cleanup_dead_nodes(None);
+    RunReport {
+        processes: slots
+            .iter()
+            .map(|s| ProcessReport {
+                name: s.spec.name.clone(),
+                critical: s.spec.critical,
+                restarts: s.restarts,
+                exit: s.exit,
+                run_time: s.run_time,
+            })
+            .collect(),
+        outcome,
+        escalated,
+        shutdown_time: stop_started.elapsed(),
+    }
+}
