@@ -76,7 +76,7 @@ impl Default for RobotParams {
             track_width: 0.42,
             ticks_per_rev: 1200,
             max_wheel_speed: 12.0,
-            max_wheel_accel: 60.0,
+            max_wheel_accel: 100.0,
             wheel_time_constant: 0.05,
             time_constant_per_kg: 0.005,
             slip_std: 0.0,

@@ -23,16 +23,6 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const BINARIES: [&str; 8] = [
-    "floe-sim",
-    "floe-drive",
-    "floe-slam",
-    "floe-policy",
-    "floe",
-    "floe-launch",
-    "floe-up",
-    "floe-scenario",
-];
 const PACKAGES: [&str; 7] = [
     "floe-sim",
     "floe-drive",
@@ -70,8 +60,13 @@ pub fn bin(name: &str) -> PathBuf {
     if let Err(e) = built {
         panic!("{e}");
     }
-    assert!(BINARIES.contains(&name), "unknown floe binary {name}");
-    target_dir().join(name)
+    let path = target_dir().join(name);
+    assert!(
+        path.exists(),
+        "no binary {name} in {} after building {PACKAGES:?}",
+        target_dir().display()
+    );
+    path
 }
 
 /// A namespace no other test (in this or another test process) uses.

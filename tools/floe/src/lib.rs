@@ -43,6 +43,10 @@ pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
         ("slam", "the SLAM-lite process"),
         ("policy", "the policy process"),
         ("drive", "the motor drive process"),
+        (
+            "estop",
+            "engage or release the latching e-stop of a running stack",
+        ),
     ]
 }
 
