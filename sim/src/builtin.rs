@@ -58,7 +58,8 @@ mod tests {
             let s = Scenario::load(name).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(&s.name, name);
             let p = crate::path::shortest_path(&s).unwrap_or_else(|| panic!("{name}: no route"));
-            assert!(p.length_m >= s.straight_line_m() - 1e-3);
+            assert!(p.to_goal_point_m >= s.straight_line_m() - 1e-3);
+            assert!(p.length_m >= s.straight_line_m() - s.goal_tolerance - 1e-3);
         }
     }
 

@@ -11,13 +11,15 @@
 //! goal; A* with the straight-line heuristic finds the shortest path, testing visibility
 //! lazily. People are ignored (they move). Because the footprint is a 0.70 m x 0.50 m
 //! rectangle that must turn at corners, this is a slight lower bound of what the robot
-//! can drive, so path ratios are honest (never flattered).
+//! can drive, so path ratios are honest (never flattered). The length counts until the
+//! robot's centre enters the goal's tolerance disc (an episode ends there): the path's
+//! last leg is straight, so that is the length to the goal point minus the tolerance.
 //!
 //! ```
 //! use sim::{scenario::Scenario, path::shortest_path};
 //! let s = Scenario::load("hallway").unwrap();
 //! let p = shortest_path(&s).expect("a route exists");
-//! assert!(p.length_m >= s.straight_line_m());
+//! assert!(p.length_m >= s.straight_line_m() - s.goal_tolerance);
 //! ```
 
 use std::cmp::Ordering;
@@ -34,7 +36,10 @@ const ARC_SEGMENTS: usize = 4;
 pub struct PathPlan {
     /// Start, the corners it bends around, goal.
     pub points: Vec<Vec2>,
+    /// Length until the robot's centre is within the goal tolerance, metres.
     pub length_m: f32,
+    /// Length to the goal point itself, metres.
+    pub to_goal_point_m: f32,
     /// The clearance the obstacles were inflated by.
     pub clearance_m: f32,
 }
@@ -221,9 +226,11 @@ pub fn shortest_path_with_clearance(s: &Scenario, clearance: f32) -> Option<Path
         points.push(nodes[at]);
     }
     points.reverse();
+    let last_leg = (points[points.len() - 1] - points[points.len() - 2]).length();
     Some(PathPlan {
         points,
-        length_m: g[1],
+        length_m: g[1] - s.goal_tolerance.min(last_leg),
+        to_goal_point_m: g[1],
         clearance_m: clearance,
     })
 }
@@ -245,7 +252,8 @@ mod tests {
     #[test]
     fn empty_room_is_the_straight_line() {
         let p = shortest_path(&room("")).unwrap();
-        assert!((p.length_m - 8.0).abs() < 1e-4);
+        assert!((p.to_goal_point_m - 8.0).abs() < 1e-4);
+        assert!((p.length_m - (8.0 - 0.35)).abs() < 1e-4, "the goal counts within its tolerance");
         assert_eq!(p.points.len(), 2);
     }
 
@@ -262,9 +270,9 @@ mod tests {
         let arc = 0.25 * ((0.5f32).atan2(3.5) + (0.25 / d).asin());
         let exact = 2.0 * (tangent + arc) + 1.0;
         assert!(
-            (p.length_m - exact).abs() / exact < 1e-3,
+            (p.to_goal_point_m - exact).abs() / exact < 1e-3,
             "{} vs {exact}",
-            p.length_m
+            p.to_goal_point_m
         );
         assert!(p.points.len() >= 3);
     }
@@ -287,6 +295,6 @@ mod tests {
             "[[obstacle]]\ncenter = [5.0, 1.35]\nsize = [0.2, 2.7]\n[[obstacle]]\ncenter = [5.0, 4.65]\nsize = [0.2, 2.7]\n",
         );
         let p = shortest_path(&s).unwrap();
-        assert!(p.length_m < 8.1, "{}", p.length_m);
+        assert!(p.to_goal_point_m < 8.1, "{}", p.to_goal_point_m);
     }
 }

@@ -98,3 +98,41 @@ fn malformed_launch_files_give_one_clear_line_and_start_nothing() {
         assert!(!marker.exists(), "{file}: something was started");
     }
 }
+
+#[test]
+fn sigint_to_floe_launch_stops_every_child_within_the_grace_period() {
+    use std::time::{Duration, Instant};
+    let dir = TempDir::new("sigint");
+    let pids = dir.path("pids");
+    let f = dir.path("stack.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "[launch]\ngrace_period_s = 2.0\n[[process]]\nname = \"a\"\nbinary = \"sh\"\nargs = [\"-c\", \"echo $$ >> {p}; exec sleep 60\"]\n[[process]]\nname = \"b\"\nbinary = \"sh\"\nargs = [\"-c\", \"echo $$ >> {p}; exec sleep 60\"]\nafter = [\"a\"]\n",
+            p = pids.display()
+        ),
+    )
+    .unwrap();
+    let mut child = std::process::Command::new(floe_tests::bin("floe"))
+        .args(["launch", "--no-color", f.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(10);
+    while std::fs::read_to_string(&pids).map_or(0, |s| s.lines().count()) < 2 {
+        assert!(Instant::now() < until, "children did not start");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let t = Instant::now();
+    floe_tests::signal(child.id(), "INT");
+    let status = child.wait().unwrap();
+    assert!(t.elapsed() < Duration::from_secs(2), "took {:?}", t.elapsed());
+    assert_eq!(status.code(), Some(130));
+    for pid in std::fs::read_to_string(&pids).unwrap().lines() {
+        assert!(!std::path::Path::new(&format!("/proc/{pid}")).exists(), "child {pid} still running");
+    }
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(err.contains("interrupted"), "{err}");
+}

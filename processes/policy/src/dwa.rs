@@ -1,20 +1,29 @@
 //! The classical baseline `--policy dwa`: a Dynamic-Window-Approach-style scorer over the
 //! same five candidate trajectories the learned policies choose from.
 //!
-//! Each action's trajectory ([`sim::trajectory`], held for [`HORIZON_S`]) is placed at the
-//! pose estimate, and scored at its end pose `e`:
+//! Each action's trajectory ([`sim::trajectory`]) is placed at the pose estimate. Its goal
+//! terms are scored at its pose `e` after [`CLEARANCE_LOOK_S`] (1 s; the hard turns spin
+//! through 4.5 rad in the full 3 s, so a 3 s end pose says little about where they head),
+//! its occupancy terms over the whole [`HORIZON_S`] that SLAM-lite labels, and (in
+//! [`DwaParams::scores_with_clearance`], what `--policy dwa` uses) the LIDAR's free
+//! distance in the direction it heads:
 //!
 //! ```text
-//! score(a) = w_progress * (d(pose, goal) - d(e, goal)) / (LINEAR_SPEED * HORIZON_S)
-//!          + w_heading  * (1 - |bearing of the goal seen from e| / pi)
-//!          - w_priority * priority[a]
-//!          - w_support  * support[a]
+//! score(a) = w_progress  * (d(pose, goal) - d(e, goal)) / (LINEAR_SPEED * 1 s)
+//!          + w_heading   * (1 - |bearing of the goal seen from e| / pi)
+//!          + w_clearance * min(free distance within 20 deg of e's heading, 3 m) / 3 m
+//!          - w_priority  * priority[a]
+//!          - w_support   * support[a]
 //! ```
+//!
+//! A memoryless one-tick scorer like this one dithers left and right in front of an
+//! obstacle dead ahead with the goal behind it (the hallway's cargo box): that is the
+//! baseline's known weakness, measured by `floe eval`, not papered over.
 //!
 //! The progress term is in [-1, 1] (1: the whole trajectory length gained towards the
 //! goal), the heading term in [0, 1] (1: facing the goal at the end), and the occupancies
 //! in [0, 1] (non-finite reads as 1, fully occupied: the safe side). The default weights
-//! are **progress 1.0, heading 0.5, priority 2.0, support 0.5**: a fully occupied Priority
+//! are **progress 1.0, heading 0.5, clearance 1.0, priority 2.0, support 0.5**: a fully occupied Priority
 //! band (2.0) outweighs the best possible goal terms (1.5), as the DWA's clearance term
 //! vetoes a colliding arc; the Support band only tilts the choice away from near misses.
 //! The score vector is shaped like Q-values (higher is better) so it is published the
@@ -50,7 +59,18 @@ pub struct DwaParams {
     pub end_poses: [Pose2; N_ACTIONS],
     /// Length of the straight trajectory, metres (normalises the progress term).
     pub path_length: f32,
+    /// Weight of the free space the LIDAR sees in each action's direction.
+    pub w_clearance: f32,
+    /// Heading of each action's trajectory after [`CLEARANCE_LOOK_S`], robot frame.
+    pub look_headings: [f32; N_ACTIONS],
 }
+
+/// Where the clearance term looks: the heading each action has after this long, seconds.
+pub const CLEARANCE_LOOK_S: f32 = 1.0;
+/// Beams within this angle of an action's look heading count for its clearance, radians.
+pub const CLEARANCE_CONE: f32 = 0.35;
+/// Free space beyond this distance counts no more, metres.
+pub const CLEARANCE_CAP_M: f32 = 3.0;
 
 impl Default for DwaParams {
     fn default() -> Self {
@@ -61,10 +81,19 @@ impl Default for DwaParams {
 impl DwaParams {
     /// Default weights, end poses taken from `trajectories`.
     pub fn from_trajectories(trajectories: &Trajectories) -> Self {
-        let end_poses =
-            std::array::from_fn(|a| trajectories.samples(a).last().copied().unwrap_or_default());
-        let n = trajectories.samples(2).len() as f32;
+        let k = ((CLEARANCE_LOOK_S / trajectories.step_s()).round() as usize).max(1);
+        let end_poses = std::array::from_fn(|a| {
+            let s = trajectories.samples(a);
+            s.get(k - 1).or(s.last()).copied().unwrap_or_default()
+        });
+        let n = k.min(trajectories.samples(2).len()) as f32;
+        let look_headings = std::array::from_fn(|a| {
+            let s = trajectories.samples(a);
+            s.get(k - 1).or(s.last()).map_or(0.0, |p| p.theta)
+        });
         Self {
+            w_clearance: 1.0,
+            look_headings,
             w_progress: 1.0,
             w_heading: 0.5,
             w_priority: 2.0,
@@ -91,6 +120,42 @@ impl DwaParams {
                 - self.w_priority * occupancy(priority[a])
                 - self.w_support * occupancy(support[a])
         })
+    }
+}
+
+impl DwaParams {
+    /// [`scores`](Self::scores) plus the clearance term: for each action, the free distance
+    /// the LIDAR sees within [`CLEARANCE_CONE`] of the heading it will have after
+    /// [`CLEARANCE_LOOK_S`], capped at [`CLEARANCE_CAP_M`] and scaled to [0, 1]. `obs` is the
+    /// floe-obs-v1 observation (its first 24 values are ranges / 12 m). This is the
+    /// classical DWA's "distance to obstacle" term: it steers towards open space before
+    /// the Priority band (which reaches only 0.8 m ahead) sees anything.
+    pub fn scores_with_clearance(
+        &self,
+        obs: &[f32; sim::observation::OBS_LEN],
+        pose: Pose2,
+        goal: Vec2,
+        priority: &[f32; N_ACTIONS],
+        support: &[f32; N_ACTIONS],
+    ) -> [f32; N_ACTIONS] {
+        let mut s = self.scores(pose, goal, priority, support);
+        for (a, score) in s.iter_mut().enumerate() {
+            let mut free = CLEARANCE_CAP_M;
+            for (k, &beam) in sim::observation::POLICY_BEAMS.iter().enumerate() {
+                let angle = sim::lidar::beam_angle(beam);
+                if sim::geometry::wrap_angle(angle - self.look_headings[a]).abs() <= CLEARANCE_CONE
+                {
+                    let r = if obs[k].is_finite() {
+                        obs[k] * 12.0
+                    } else {
+                        0.0
+                    };
+                    free = free.min(r.max(0.0));
+                }
+            }
+            *score += self.w_clearance * free / CLEARANCE_CAP_M;
+        }
+        s
     }
 }
 

@@ -1,5 +1,13 @@
 //! `floe`: runs `floe-<sub>` binaries found next to itself or on PATH.
 
+/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 use std::os::unix::process::CommandExt;
 use std::process::ExitCode;
 
@@ -14,11 +22,11 @@ fn main() -> ExitCode {
     let sub = sub.to_string_lossy().into_owned();
     match sub.as_str() {
         "-h" | "--help" | "help" => {
-            println!("{}", floe::help_text(&floe::installed_subcommands(&dirs)));
+            say!("{}", floe::help_text(&floe::installed_subcommands(&dirs)));
             return ExitCode::SUCCESS;
         }
         "-V" | "--version" => {
-            println!("floe {}", env!("CARGO_PKG_VERSION"));
+            say!("floe {}", env!("CARGO_PKG_VERSION"));
             return ExitCode::SUCCESS;
         }
         _ => {}

@@ -5,7 +5,7 @@
 //! ```
 //! let report = floe_scenario::check("paper-case1").unwrap();
 //! assert_eq!(report.name, "paper-case1");
-//! assert!(report.shortest_path_m.unwrap() >= report.straight_line_m);
+//! assert!(report.shortest_path_to_goal_point_m.unwrap() >= report.straight_line_m);
 //! ```
 
 use serde::Serialize;
@@ -41,8 +41,11 @@ pub struct CheckReport {
     pub start: [f32; 3],
     pub goal: [f32; 2],
     pub straight_line_m: f32,
-    /// `None` when no collision-free route exists.
+    /// Until the robot is within the goal tolerance; `None` when no collision-free route exists.
     pub shortest_path_m: Option<f32>,
+    /// To the goal point itself.
+    pub shortest_path_to_goal_point_m: Option<f32>,
+    pub goal_tolerance_m: f32,
     pub path_clearance_m: f32,
     pub payload_kg: f32,
     pub dt_s: f32,
@@ -91,6 +94,8 @@ pub fn report(s: &Scenario) -> CheckReport {
         goal: [s.goal.x, s.goal.y],
         straight_line_m: s.straight_line_m(),
         shortest_path_m: plan.as_ref().map(|p| p.length_m),
+        shortest_path_to_goal_point_m: plan.as_ref().map(|p| p.to_goal_point_m),
+        goal_tolerance_m: s.goal_tolerance,
         path_clearance_m: s.robot.inscribed_radius(),
         payload_kg: s.robot.payload_kg,
         dt_s: s.dt,
@@ -124,9 +129,11 @@ pub fn render_report(r: &CheckReport) -> String {
     ));
     match r.shortest_path_m {
         Some(l) => out.push_str(&format!(
-            "shortest feasible path {:.3} m ({:.3}x the straight line; visibility graph, {:.2} m clearance)\n",
+            "shortest feasible path {:.3} m to within {:.2} m of the goal ({:.3} m to the goal point, {:.3}x the straight line; visibility graph, {:.2} m clearance)\n",
             l,
-            l / r.straight_line_m,
+            r.goal_tolerance_m,
+            r.shortest_path_to_goal_point_m.unwrap_or(l),
+            r.shortest_path_to_goal_point_m.unwrap_or(l) / r.straight_line_m,
             r.path_clearance_m
         )),
         None => out.push_str("no feasible path\n"),
@@ -177,7 +184,7 @@ mod tests {
     fn every_builtin_checks() {
         for e in list() {
             let r = check(e.name).unwrap();
-            assert!(r.shortest_path_m.unwrap() >= r.straight_line_m - 1e-3);
+            assert!(r.shortest_path_to_goal_point_m.unwrap() >= r.straight_line_m - 1e-3);
             assert!(render_report(&r).contains("shortest feasible path"));
         }
     }

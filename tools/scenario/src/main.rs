@@ -1,5 +1,13 @@
 //! `floe-scenario` (run as `floe scenario`): list, check, show and print scenarios.
 
+/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -61,13 +69,13 @@ fn main() -> ExitCode {
         Command::List { json } => {
             let rows = floe_scenario::list();
             if json {
-                println!("{}", serde_json::to_string(&rows).unwrap_or_default());
+                say!("{}", serde_json::to_string(&rows).unwrap_or_default());
             } else {
                 let w = rows.iter().map(|r| r.name.len()).max().unwrap_or(0);
                 for r in rows {
-                    println!("{:w$}  {}", r.name, r.summary);
+                    say!("{:w$}  {}", r.name, r.summary);
                 }
-                println!(
+                say!(
                     "{:w$}  a generated world (any whole-number seed)",
                     "random:SEED"
                 );
@@ -76,11 +84,11 @@ fn main() -> ExitCode {
         }
         Command::Check { scenario, json } => match floe_scenario::check(&scenario) {
             Ok(r) if json => {
-                println!("{}", serde_json::to_string(&r).unwrap_or_default());
+                say!("{}", serde_json::to_string(&r).unwrap_or_default());
                 ExitCode::SUCCESS
             }
             Ok(r) => {
-                println!("{}", floe_scenario::render_report(&r));
+                say!("{}", floe_scenario::render_report(&r));
                 ExitCode::SUCCESS
             }
             Err(e) => fail(e),
@@ -91,15 +99,18 @@ fn main() -> ExitCode {
             no_path,
         } => match floe_scenario::show(&scenario, &output, !no_path) {
             Ok(r) => {
-                println!("{}", floe_scenario::render_report(&r));
-                println!("picture: {}", output.display());
+                say!("{}", floe_scenario::render_report(&r));
+                say!("picture: {}", output.display());
                 ExitCode::SUCCESS
             }
             Err(e) => fail(e),
         },
         Command::Print { name } => match floe_scenario::print(&name) {
             Ok(t) => {
-                print!("{t}");
+                {
+                    use std::io::Write as _;
+                    let _ = write!(std::io::stdout().lock(), "{t}");
+                }
                 ExitCode::SUCCESS
             }
             Err(e) => fail(e),

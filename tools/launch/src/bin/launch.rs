@@ -1,5 +1,13 @@
 //! `floe-launch` (run as `floe launch`): the supervisor on any launch file.
 
+/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -37,7 +45,10 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     if args.print_default {
-        print!("{DEFAULT_LAUNCH}");
+        {
+            use std::io::Write as _;
+            let _ = write!(std::io::stdout().lock(), "{DEFAULT_LAUNCH}");
+        }
         return ExitCode::SUCCESS;
     }
     let Some(file) = &args.file else {
@@ -59,7 +70,7 @@ fn main() -> ExitCode {
             .iter()
             .map(|&i| plan.processes[i].name.as_str())
             .collect();
-        println!(
+        say!(
             "{}: ok, {} processes, start order: {}",
             plan.name,
             plan.processes.len(),

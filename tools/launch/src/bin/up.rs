@@ -1,5 +1,13 @@
 //! `floe-up` (run as `floe up`): the main job.
 
+/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -142,9 +150,9 @@ fn main() -> ExitCode {
         eprintln!("{}", report.table());
     }
     if args.json {
-        println!("{}", serde_json::to_string(&summary).unwrap_or_default());
+        say!("{}", serde_json::to_string(&summary).unwrap_or_default());
     } else {
-        println!("{}", up::render(&summary));
+        say!("{}", up::render(&summary));
     }
     ExitCode::from(report.exit_code().clamp(0, 255) as u8)
 }
