@@ -153,6 +153,23 @@ impl Processes {
         pid
     }
 
+    /// Starts `name` with exactly `args` (no `--ns` added); stdout piped, stderr inherited.
+    pub fn spawn_plain(&mut self, name: &str, args: &[&str]) -> u32 {
+        let child = Command::new(bin(name))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        let pid = child.id();
+        self.children
+            .lock()
+            .unwrap()
+            .push((name.to_string(), child));
+        pid
+    }
+
     /// Waits for `name` to exit (up to `timeout`) and returns its exit code and stdout.
     pub fn wait_output(&mut self, name: &str, timeout: Duration) -> (Option<i32>, String) {
         let mut children = self.children.lock().unwrap();
@@ -211,6 +228,39 @@ impl Processes {
             }
         }
         codes
+    }
+}
+
+/// The pid of a running `binary` started with `--ns ns` (found in /proc), if any.
+pub fn find_pid(binary: &str, ns: &str) -> Option<u32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        let is_bin = args.first().is_some_and(|a| a.ends_with(binary.as_bytes()));
+        let in_ns = args
+            .windows(2)
+            .any(|w| w[0] == b"--ns" && w[1] == ns.as_bytes());
+        if is_bin && in_ns {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// Waits until `pred` holds, polling every 5 ms, or panics with `what` after `timeout`.
+pub fn wait_until(timeout: Duration, what: &str, mut pred: impl FnMut() -> bool) {
+    let until = Instant::now() + timeout;
+    while !pred() {
+        assert!(
+            Instant::now() < until,
+            "timed out after {timeout:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

@@ -127,10 +127,17 @@ fn sigint_to_floe_launch_stops_every_child_within_the_grace_period() {
     let t = Instant::now();
     floe_tests::signal(child.id(), "INT");
     let status = child.wait().unwrap();
-    assert!(t.elapsed() < Duration::from_secs(2), "took {:?}", t.elapsed());
+    assert!(
+        t.elapsed() < Duration::from_secs(2),
+        "took {:?}",
+        t.elapsed()
+    );
     assert_eq!(status.code(), Some(130));
     for pid in std::fs::read_to_string(&pids).unwrap().lines() {
-        assert!(!std::path::Path::new(&format!("/proc/{pid}")).exists(), "child {pid} still running");
+        assert!(
+            !std::path::Path::new(&format!("/proc/{pid}")).exists(),
+            "child {pid} still running"
+        );
     }
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
