@@ -68,6 +68,8 @@ pub struct LoopStats {
     pub loans: u64,
     /// WaitSet wake-ups while counting (two iceoryx2 allocations each).
     pub waitset_wakeups: u64,
+    /// Samples lost to full buffers (gaps in the publishers' sequence numbers), all inputs.
+    pub missed: u64,
     counting: bool,
     mark_allocs: u64,
     mark_sent: u64,
@@ -142,9 +144,10 @@ impl LoopStats {
             }
         };
         format!(
-            "{{\"process\":\"{}\",\"ticks\":{},\"allocations\":{},\"loans\":{},\"waitset_wakeups\":{},\"iceoryx2_allocations\":{},\"floe_allocations\":{},\"allocs_per_tick\":{:.4},\"floe_allocs_per_tick\":{:.4},\"rss_kib\":{}}}",
+            "{{\"process\":\"{}\",\"ticks\":{},\"missed\":{},\"allocations\":{},\"loans\":{},\"waitset_wakeups\":{},\"iceoryx2_allocations\":{},\"floe_allocations\":{},\"allocs_per_tick\":{:.4},\"floe_allocs_per_tick\":{:.4},\"rss_kib\":{}}}",
             self.process,
             self.ticks,
+            self.missed,
             self.allocations,
             self.loans,
             self.waitset_wakeups,

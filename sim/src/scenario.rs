@@ -520,6 +520,11 @@ impl Scenario {
         if let Some(text) = crate::builtin::toml(name_or_path) {
             return Self::from_toml_str(name_or_path, text);
         }
+        if name_or_path == "random" {
+            // A representative generated world: processes that only need the robot's and
+            // sensor's parameters take them from it (they are the same in every random world).
+            return Ok(crate::random_world::generate(0));
+        }
         if let Some(seed) = name_or_path.strip_prefix("random:") {
             let seed: u64 = seed.parse().map_err(|_| {
                 ScenarioError::plain(

@@ -202,6 +202,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(sent());
+    stats.missed = ticks.missed() + truth.missed() + actions.missed() + estops.missed();
     Ok(())
 }
 

@@ -95,7 +95,13 @@ pub struct SimCore {
     tracker: EpisodeTracker,
     seed: u64,
     episode: u32,
+    /// A new generated world every episode (`--scenario random`).
+    fresh_world_per_episode: bool,
 }
+
+/// The scenario name that asks for a new random world every episode (episode k's world
+/// is `random:<seed + k>`).
+pub const RANDOM_PER_EPISODE: &str = "random";
 
 /// The JSON line `floe-sim` prints when an episode ends.
 #[derive(Debug, Clone, Serialize)]
@@ -131,13 +137,25 @@ impl SimCore {
             tracker,
             seed,
             episode: 0,
+            fresh_world_per_episode: false,
         }
+    }
+
+    /// A simulator that generates a new random world for every episode.
+    pub fn random_worlds(seed: u64) -> Self {
+        let mut core = Self::new(sim::random_world::generate(episode_seed(seed, 0)), seed);
+        core.fresh_world_per_episode = true;
+        core
     }
 
     /// Resets the world for episode `k` (seed `episode_seed(seed, k)`).
     pub fn start_episode(&mut self, k: u32) {
         self.episode = k;
-        self.world.reset(episode_seed(self.seed, k));
+        let seed = episode_seed(self.seed, k);
+        if self.fresh_world_per_episode && self.world.scenario().name != format!("random:{seed}") {
+            self.world = World::new(&sim::random_world::generate(seed), seed);
+        }
+        self.world.reset(seed);
         self.tracker = EpisodeTracker::new(&self.world);
     }
 

@@ -33,7 +33,8 @@ struct Args {
     /// Topic namespace (default: $FLOE_NS, else "default").
     #[arg(long)]
     ns: Option<String>,
-    /// A built-in scenario, random:SEED, or a TOML file.
+    /// A built-in scenario, random:SEED, a TOML file, or `random` (a new generated world
+    /// every episode: episode k's world is random:<seed + k>).
     #[arg(long, default_value = "paper-case1")]
     scenario: String,
     /// Seed of the first episode (episode k uses seed + k).
@@ -63,6 +64,10 @@ struct Args {
     /// Lockstep: give up when no wheel command arrives for this many wall seconds.
     #[arg(long, default_value_t = 10.0)]
     stall_timeout: f64,
+    /// Stop after this many ticks in all (summed over episodes; the episode then under way
+    /// is reported as it stands). For soak runs.
+    #[arg(long)]
+    max_total_ticks: Option<u64>,
     /// Write the ground-truth trajectory here as CSV (episode,tick,x,y,theta; exact f32 values).
     #[arg(long)]
     trajectory: Option<std::path::PathBuf>,
@@ -194,7 +199,12 @@ impl Ports {
 const WARMUP_TICKS: u64 = 5;
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool, bool), Failure> {
-    let mut scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Usage(e.to_string()))?;
+    let per_episode = args.scenario == floe_sim::RANDOM_PER_EPISODE;
+    let mut scenario = if per_episode {
+        sim::random_world::generate(args.seed)
+    } else {
+        Scenario::load(&args.scenario).map_err(|e| Failure::Usage(e.to_string()))?
+    };
     if let Some(t) = args.max_sim_seconds {
         if !(t.is_finite() && t > 0.0) {
             return Err(Failure::Usage(format!(
@@ -248,9 +258,15 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
         None => None,
     };
     let dt = scenario.dt as f64;
-    let mut core = SimCore::new(scenario, args.seed);
+    let mut core = if per_episode {
+        SimCore::random_worlds(args.seed)
+    } else {
+        SimCore::new(scenario, args.seed)
+    };
     let mut latency = Latency::new();
     let mut all_goal = true;
+    let mut total_ticks = 0u64;
+    let mut budget_spent = false;
     let stdout = std::io::stdout();
     for k in 0..args.episodes {
         core.start_episode(k);
@@ -331,11 +347,17 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
             if interrupted {
                 break;
             }
+            total_ticks += 1;
             if core.apply(cmd).is_done() {
+                break;
+            }
+            if args.max_total_ticks.is_some_and(|m| total_ticks >= m) {
+                budget_spent = true;
                 break;
             }
         }
         stats.stop(ports.sent());
+        stats.missed = ports.cmds.missed();
         if let Some(w) = trajectory.as_mut() {
             if !interrupted {
                 floe_sim::write_pose_row(w, &core);
@@ -352,6 +374,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
         all_goal &= core.tracker().outcome == sim::episode::Outcome::Goal;
         if interrupted {
             return Ok((false, true));
+        }
+        if budget_spent {
+            break;
         }
     }
     Ok((all_goal, false))

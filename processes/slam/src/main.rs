@@ -144,6 +144,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(sent());
+    stats.missed = scans.missed() + odoms.missed() + episodes.missed();
     Ok(())
 }
 
