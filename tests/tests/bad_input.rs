@@ -1,0 +1,179 @@
+//! Bad input, as a user gives it: each is refused with one clear line and a non-zero exit,
+//! and nothing is started.
+
+use floe_policy::file::{LoadedPolicy, PolicyFile, TrainingInfo};
+use floe_policy::mlp::Mlp;
+use floe_tests::{Processes, TempDir, unique_ns};
+
+/// Runs `floe ARGS`, expects exit 1 (or 2 for flags clap refuses) and one stderr line
+/// containing every needle.
+fn refused(args: &[&str], needles: &[&str]) {
+    let (code, out, err) = Processes::run_to_end("floe", args, &[]);
+    assert!(
+        matches!(code, Some(1) | Some(2)),
+        "{args:?}: exit {code:?}\nstdout {out}\nstderr {err}"
+    );
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(!lines.is_empty(), "{args:?}: no error line");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    let first = lines[0];
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
+    }
+    if code == Some(1) {
+        assert_eq!(lines.len(), 1, "{args:?}: one line, got: {err}");
+        assert!(first.contains("error"), "{first}");
+    }
+}
+
+fn valid_policy_bytes() -> Vec<u8> {
+    let training = TrainingInfo {
+        seed: 1,
+        episodes: 1,
+        env_steps: 1,
+        scenarios: vec!["paper-case1".into()],
+    };
+    PolicyFile::new(
+        LoadedPolicy::Dqn(Mlp::new_seeded(1)),
+        Default::default(),
+        training,
+        "test",
+    )
+    .to_bytes()
+    .unwrap()
+}
+
+#[test]
+fn malformed_scenario_files_are_refused_by_every_command() {
+    let dir = TempDir::new("scn");
+    let cases = [
+        (
+            "types.toml",
+            "name = \"x\"\n[world]\nsize = \"big\"\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [2.0, 2.0]\n",
+            ":3:",
+        ),
+        ("unknown.toml", "name = \"x\"\nwind = 3\n", ":2:"),
+        (
+            "negative.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[[obstacle]]\ncenter = [2.5, 2.5]\nsize = [-1.0, 1.0]\n",
+            "obstacle[0].size",
+        ),
+        (
+            "inside.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [2.5, 2.5]\n[goal]\nposition = [4.0, 4.0]\n[[obstacle]]\ncenter = [2.5, 2.5]\nsize = [1.0, 1.0]\n",
+            "start.position",
+        ),
+        (
+            "outside.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [9.0, 4.0]\n",
+            "goal.position",
+        ),
+        (
+            "nan.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, nan]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n",
+            "world.size",
+        ),
+    ];
+    let ns = unique_ns("scn");
+    for (file, text, needle) in cases {
+        let f = dir.path(file);
+        std::fs::write(&f, text).unwrap();
+        let path = f.to_str().unwrap();
+        refused(&["scenario", "check", path], &[file, needle]);
+        refused(&["sim", "--ns", &ns, "--scenario", path], &[file, needle]);
+        refused(
+            &["up", "--headless", "--ns", &ns, "--scenario", path],
+            &[file, needle],
+        );
+    }
+    refused(
+        &["scenario", "check", "paper-case9"],
+        &["paper-case9", "paper-case1"],
+    );
+    refused(
+        &["up", "--headless", "--ns", &ns, "--scenario", "nowhere"],
+        &["nowhere"],
+    );
+}
+
+#[test]
+fn malformed_policy_files_are_refused() {
+    let dir = TempDir::new("pol");
+    let good = valid_policy_bytes();
+    let mut wrong_layout = good.clone();
+    let at = wrong_layout
+        .windows(11)
+        .position(|w| w == b"floe-obs-v1")
+        .expect("layout in the header");
+    wrong_layout[at + 10] = b'0';
+    let mut nan = good.clone();
+    // Overwrite the first weight (just after the JSON header) with NaN, then fix the checksum.
+    let header_len = u32::from_le_bytes(nan[8..12].try_into().unwrap()) as usize;
+    let w0 = 12 + header_len;
+    nan[w0..w0 + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let body = nan.len() - 8;
+    let sum = floe_policy::file::fnv1a64(&nan[..body]);
+    nan[body..].copy_from_slice(&sum.to_le_bytes());
+    let mut short_payload = good[..good.len() - 8 - 400].to_vec();
+    let sum = floe_policy::file::fnv1a64(&short_payload);
+    short_payload.extend_from_slice(&sum.to_le_bytes());
+    let cases: [(&str, Vec<u8>, &str); 6] = [
+        (
+            "truncated.floepol",
+            good[..good.len() / 2].to_vec(),
+            "truncated",
+        ),
+        ("magic.floepol", b"NOTAPOLICY".to_vec(), "magic"),
+        ("layout.floepol", wrong_layout, "floe-obs-v0"),
+        ("nan.floepol", nan, "NaN"),
+        ("sizes.floepol", short_payload, "payload"),
+        ("empty.floepol", Vec::new(), "empty.floepol"),
+    ];
+    let ns = unique_ns("pol");
+    for (file, bytes, needle) in cases {
+        let f = dir.path(file);
+        std::fs::write(&f, &bytes).unwrap();
+        let path = f.to_str().unwrap();
+        refused(&["policy", "--ns", &ns, "--policy", path], &[file]);
+        let (_, _, err) =
+            Processes::run_to_end("floe", &["policy", "--ns", &ns, "--policy", path], &[]);
+        assert!(
+            err.to_lowercase().contains(&needle.to_lowercase()),
+            "{file}: {needle:?} not in {err}"
+        );
+    }
+    refused(
+        &["policy", "--ns", &ns, "--policy", "/no/such/file.floepol"],
+        &["/no/such/file.floepol"],
+    );
+}
+
+#[test]
+fn bad_flags_and_names_are_refused() {
+    let ns = unique_ns("flags");
+    refused(
+        &["sim", "--ns", &ns, "--clock", "sometimes"],
+        &["sometimes"],
+    );
+    refused(
+        &["sim", "--ns", &ns, "--speed=-3", "--no-wait-ready"],
+        &["--speed"],
+    );
+    refused(&["sim", "--ns", "bad namespace!"], &["namespace"]);
+    refused(
+        &["drive", "--ns", &ns, "--watchdog-timeout", "nan"],
+        &["watchdog"],
+    );
+    refused(
+        &["policy", "--ns", &ns, "--shield-threshold", "7"],
+        &["shield-threshold"],
+    );
+    refused(&["slam", "--ns", &ns, "--grid-every", "0"], &["grid-every"]);
+    refused(
+        &["launch", "/no/such/launch.toml"],
+        &["/no/such/launch.toml"],
+    );
+    refused(&["launch", "x.toml", "--set", "novalue"], &["key=value"]);
+    refused(&["up", "--speed", "0", "--headless"], &["--speed"]);
+    refused(&["no-such-command"], &["no-such-command"]);
+}
