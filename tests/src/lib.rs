@@ -297,3 +297,54 @@ pub fn read_trajectory(path: &Path) -> Vec<(u32, u64, [f32; 3])> {
         })
         .collect()
 }
+
+/// Runs the four processes in lockstep for one episode of `scenario` with `seed` and
+/// `policy` in a fresh namespace, each with `--stats DIR/<p>.json`; returns floe-sim's
+/// summary line and its ground-truth trajectory (`DIR/trajectory.csv`).
+pub fn run_lockstep(
+    scenario: &str,
+    seed: u64,
+    policy: &str,
+    dir: &TempDir,
+) -> (serde_json::Value, Vec<(u32, u64, [f32; 3])>, String) {
+    let mut stack = Processes::new("lockstep");
+    let stats = |p: &str| dir.path(&format!("{p}.json")).display().to_string();
+    let (sd, ss, sp) = (stats("drive"), stats("slam"), stats("policy"));
+    stack.spawn("floe-drive", &["--scenario", scenario, "--stats", &sd]);
+    stack.spawn("floe-slam", &["--scenario", scenario, "--stats", &ss]);
+    stack.spawn(
+        "floe-policy",
+        &["--scenario", scenario, "--policy", policy, "--stats", &sp],
+    );
+    let traj = dir.path("trajectory.csv").display().to_string();
+    let st = stats("sim");
+    let seed = seed.to_string();
+    stack.spawn(
+        "floe-sim",
+        &[
+            "--scenario",
+            scenario,
+            "--clock",
+            "lockstep",
+            "--seed",
+            &seed,
+            "--trajectory",
+            &traj,
+            "--stats",
+            &st,
+        ],
+    );
+    let (code, out) = stack.wait_output("floe-sim", Duration::from_secs(180));
+    let codes = stack.stop_all(Duration::from_secs(5));
+    for (name, c) in codes {
+        assert_eq!(c, Some(0), "{name} did not exit cleanly on SIGINT");
+    }
+    assert!(matches!(code, Some(0) | Some(3)), "floe-sim exit {code:?}");
+    let line = out.lines().last().expect("floe-sim printed its summary");
+    let summary: serde_json::Value = serde_json::from_str(line).expect("summary is JSON");
+    (
+        summary,
+        read_trajectory(&dir.0.join("trajectory.csv")),
+        stack.ns.clone(),
+    )
+}

@@ -1,59 +1,23 @@
 //! The four real processes in lockstep: deterministic, equal to the in-process stack bit
 //! for bit, and allocation-free in floe's own code.
 
-use std::time::Duration;
-
 use floe_pipeline::{InProcessStack, StackOptions};
-use floe_tests::{Processes, TempDir, read_trajectory};
+use floe_tests::TempDir;
 use sim::scenario::Scenario;
 
 fn run_ipc(
     scenario: &str,
     seed: u64,
     dir: &TempDir,
-    extra_sim: &[&str],
 ) -> (serde_json::Value, Vec<(u32, u64, [f32; 3])>) {
-    let mut stack = Processes::new("lockstep");
-    let stats = |p: &str| dir.path(&format!("{p}.json")).display().to_string();
-    let (sd, ss, sp) = (stats("drive"), stats("slam"), stats("policy"));
-    stack.spawn("floe-drive", &["--scenario", scenario, "--stats", &sd]);
-    stack.spawn("floe-slam", &["--scenario", scenario, "--stats", &ss]);
-    stack.spawn(
-        "floe-policy",
-        &["--scenario", scenario, "--policy", "dwa", "--stats", &sp],
-    );
-    let traj = dir.path("trajectory.csv").display().to_string();
-    let st = stats("sim");
-    let seed = seed.to_string();
-    let mut args = vec![
-        "--scenario",
-        scenario,
-        "--clock",
-        "lockstep",
-        "--seed",
-        &seed,
-        "--trajectory",
-        &traj,
-        "--stats",
-        &st,
-    ];
-    args.extend_from_slice(extra_sim);
-    stack.spawn("floe-sim", &args);
-    let (code, out) = stack.wait_output("floe-sim", Duration::from_secs(120));
-    let codes = stack.stop_all(Duration::from_secs(5));
-    for (name, c) in codes {
-        assert_eq!(c, Some(0), "{name} did not exit cleanly on SIGINT");
-    }
-    assert!(matches!(code, Some(0) | Some(3)), "floe-sim exit {code:?}");
-    let line = out.lines().last().expect("floe-sim printed its summary");
-    let summary: serde_json::Value = serde_json::from_str(line).expect("summary is JSON");
-    (summary, read_trajectory(&dir.0.join("trajectory.csv")))
+    let (summary, traj, _) = floe_tests::run_lockstep(scenario, seed, "dwa", dir);
+    (summary, traj)
 }
 
 #[test]
 fn lockstep_stack_equals_the_in_process_composition_bit_for_bit() {
     let dir = TempDir::new("det");
-    let (summary, traj) = run_ipc("paper-case1", 3, &dir, &[]);
+    let (summary, traj) = run_ipc("paper-case1", 3, &dir);
     assert_eq!(summary["outcome"], "goal", "{summary}");
 
     let stack = InProcessStack::new(
@@ -102,8 +66,43 @@ fn lockstep_stack_equals_the_in_process_composition_bit_for_bit() {
 #[test]
 fn two_lockstep_runs_with_one_seed_are_identical() {
     let (a_dir, b_dir) = (TempDir::new("a"), TempDir::new("b"));
-    let (sa, ta) = run_ipc("club-room", 9, &a_dir, &[]);
-    let (sb, tb) = run_ipc("club-room", 9, &b_dir, &[]);
+    let (sa, ta) = run_ipc("club-room", 9, &a_dir);
+    let (sb, tb) = run_ipc("club-room", 9, &b_dir);
     assert_eq!(ta, tb);
     assert_eq!(sa["path_length_m"], sb["path_length_m"]);
+}
+
+#[test]
+fn two_stacks_at_once_in_two_namespaces_do_not_see_each_other() {
+    let run = |seed: u64| {
+        std::thread::spawn(move || {
+            let dir = TempDir::new("pair");
+            floe_tests::run_lockstep("club-room", seed, "dwa", &dir)
+        })
+    };
+    let (a, b) = (run(21), run(22));
+    let (sa, ta, ns_a) = a.join().unwrap();
+    let (sb, tb, ns_b) = b.join().unwrap();
+    assert_ne!(ns_a, ns_b);
+    // Each equals its own in-process run: neither took a sample of the other.
+    for (seed, traj, summary) in [(21, ta, sa), (22, tb, sb)] {
+        let stack = InProcessStack::new(
+            Scenario::load("club-room").unwrap(),
+            floe_policy::load_policy("dwa").unwrap(),
+            StackOptions::default(),
+        )
+        .unwrap();
+        let run = stack.run_episode(seed, 0);
+        let ipc: Vec<[u32; 3]> = traj.iter().map(|(_, _, p)| p.map(f32::to_bits)).collect();
+        let inproc: Vec<[u32; 3]> = run
+            .trajectory
+            .iter()
+            .map(|q| [q.x.to_bits(), q.y.to_bits(), q.theta.to_bits()])
+            .collect();
+        assert_eq!(ipc, inproc, "seed {seed}");
+        assert_eq!(
+            summary["path_length_m"].as_f64().unwrap(),
+            run.summary.path_length_m
+        );
+    }
 }

@@ -143,3 +143,56 @@ fn sigint_to_floe_launch_stops_every_child_within_the_grace_period() {
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.contains("interrupted"), "{err}");
 }
+
+#[test]
+fn ctrl_c_to_floe_up_stops_the_real_stack_and_leaves_nothing_behind() {
+    use std::time::{Duration, Instant};
+    let mut stack = Processes::new("upint");
+    let ns = stack.ns.clone();
+    let pid = stack.spawn_plain(
+        "floe",
+        &[
+            "up",
+            "--headless",
+            "--speed",
+            "2",
+            "--ns",
+            &ns,
+            "-o",
+            "/dev/null",
+        ],
+    );
+    floe_tests::wait_until(Duration::from_secs(30), "the stack running", || {
+        ["floe-sim", "floe-drive", "floe-slam", "floe-policy"]
+            .iter()
+            .all(|b| floe_tests::find_pid(b, &ns).is_some())
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let t = Instant::now();
+    floe_tests::signal(pid, "INT");
+    let (code, _) = stack.wait_output("floe", Duration::from_secs(10));
+    eprintln!(
+        "ctrl-c: floe up and its children gone in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+    assert!(
+        t.elapsed() < Duration::from_secs(3),
+        "grace period exceeded: {:?}",
+        t.elapsed()
+    );
+    assert_eq!(code, Some(130));
+    for b in ["floe-sim", "floe-drive", "floe-slam", "floe-policy"] {
+        assert_eq!(floe_tests::find_pid(b, &ns), None, "{b} still running");
+    }
+    let node = shared_types::FloeNode::builder("upint-check")
+        .namespace(shared_types::Namespace::new(&ns).unwrap())
+        .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
+        .create()
+        .unwrap();
+    assert!(
+        node.list_services(Some(node.namespace()))
+            .unwrap()
+            .is_empty(),
+        "services left in iceoryx2"
+    );
+}
