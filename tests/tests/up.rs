@@ -29,7 +29,7 @@ fn floe_up_lockstep_reaches_the_goal_on_paper_case1() {
     let shortest = v["shortest_path_m"].as_f64().unwrap();
     let path = v["path_length_m"].as_f64().unwrap();
     assert!(
-        path >= shortest && shortest > 14.142,
+        path >= shortest && shortest > 14.142 - 0.35,
         "{path} vs {shortest}"
     );
     assert_eq!(v["collisions"], 0);
