@@ -122,3 +122,28 @@ impl Shutdown {
         self.0.store(true, Ordering::SeqCst);
     }
 }
+
+/// The `main` of a floe process: installs the SIGINT/SIGTERM handler, runs the process,
+/// writes its loop statistics to `stats` if asked (also after an error), prints an error
+/// as one line `name: error: ...`, and returns the exit status (0 on a clean stop).
+pub fn process_main(
+    name: &str,
+    stats: Option<&std::path::Path>,
+    run: impl FnOnce(&Shutdown, &mut crate::alloc_count::LoopStats) -> Result<(), String>,
+) -> std::process::ExitCode {
+    let shutdown = Shutdown::install();
+    let mut loop_stats = crate::alloc_count::LoopStats::new(name);
+    let result = run(&shutdown, &mut loop_stats);
+    if let Some(path) = stats {
+        if let Err(e) = loop_stats.write(path) {
+            eprintln!("{name}: error: cannot write {}: {e}", path.display());
+        }
+    }
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -136,21 +136,10 @@ impl Processes {
 
     /// Starts `name` with `--ns <ns>` and `args`; stdout piped, stderr inherited.
     pub fn spawn(&mut self, name: &str, args: &[&str]) -> u32 {
-        let child = Command::new(bin(name))
-            .arg("--ns")
-            .arg(&self.ns)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        let pid = child.id();
-        self.children
-            .lock()
-            .unwrap()
-            .push((name.to_string(), child));
-        pid
+        let ns = self.ns.clone();
+        let mut all = vec!["--ns", ns.as_str()];
+        all.extend_from_slice(args);
+        self.spawn_plain(name, &all)
     }
 
     /// Starts `name` with exactly `args` (no `--ns` added); stdout piped, stderr inherited.

@@ -150,19 +150,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let shutdown = Shutdown::install();
-    let mut stats = LoopStats::new("floe-slam");
-    let result = run(&args, &shutdown, &mut stats);
-    if let Some(path) = &args.stats {
-        if let Err(e) = stats.write(path) {
-            eprintln!("floe-slam: error: cannot write {}: {e}", path.display());
-        }
-    }
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("floe-slam: error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    shared_types::runtime::process_main("floe-slam", args.stats.as_deref(), |shutdown, stats| {
+        run(&args, shutdown, stats)
+    })
 }

@@ -141,7 +141,8 @@ impl Picture {
         self.pixmap.height()
     }
 
-    fn polygon(&mut self, pts: &[Vec2], fill: Option<Rgba>, outline: Option<(Rgba, f32)>) {
+    /// The pixel-space path through `pts`, closed or open.
+    fn path_through(&self, pts: &[Vec2], closed: bool) -> Option<tiny_skia::Path> {
         let mut pb = PathBuilder::new();
         for (i, p) in pts.iter().enumerate() {
             let (x, y) = self.to_px(*p);
@@ -151,8 +152,16 @@ impl Picture {
                 pb.line_to(x, y);
             }
         }
-        pb.close();
-        let Some(path) = pb.finish() else { return };
+        if closed {
+            pb.close();
+        }
+        pb.finish()
+    }
+
+    fn polygon(&mut self, pts: &[Vec2], fill: Option<Rgba>, outline: Option<(Rgba, f32)>) {
+        let Some(path) = self.path_through(pts, true) else {
+            return;
+        };
         if let Some(c) = fill {
             self.pixmap.fill_path(
                 &path,
@@ -196,16 +205,9 @@ impl Picture {
         if pts.len() < 2 {
             return;
         }
-        let mut pb = PathBuilder::new();
-        for (i, p) in pts.iter().enumerate() {
-            let (x, y) = self.to_px(*p);
-            if i == 0 {
-                pb.move_to(x, y);
-            } else {
-                pb.line_to(x, y);
-            }
-        }
-        let Some(path) = pb.finish() else { return };
+        let Some(path) = self.path_through(pts, false) else {
+            return;
+        };
         let mut s = stroke(width_px);
         if dashed {
             s.dash = StrokeDash::new(vec![6.0, 5.0], 0.0);
