@@ -269,6 +269,12 @@ fn init_logging() {
                 }
             },
         };
+        // iceoryx2 falls back to its global configuration in one place floe cannot pass
+        // its own to (removing a dead node whose details are unreadable), and looking that
+        // up warns on stderr when no config file is found. Settle it now, quietly: the
+        // fallback (iceoryx2's defaults) is only ever used for that cleanup.
+        set_log_level(LogLevel::Error);
+        let _ = Config::global_config();
         set_log_level(level);
     });
 }
