@@ -86,8 +86,8 @@ impl Waiter {
                 Err(e) => Err(e),
             },
             WaitMode::BusyPoll => {
-                // Drain stale notifications so the event queue does not fill.
-                self.listener.try_wait()?;
+                // Notifications of one event id coalesce in iceoryx2 (a flag, not a
+                // queue), so a poller need not drain them: it only yields the CPU.
                 std::thread::yield_now();
                 Ok(())
             }
