@@ -253,7 +253,10 @@ mod tests {
     fn empty_room_is_the_straight_line() {
         let p = shortest_path(&room("")).unwrap();
         assert!((p.to_goal_point_m - 8.0).abs() < 1e-4);
-        assert!((p.length_m - (8.0 - 0.35)).abs() < 1e-4, "the goal counts within its tolerance");
+        assert!(
+            (p.length_m - (8.0 - 0.35)).abs() < 1e-4,
+            "the goal counts within its tolerance"
+        );
         assert_eq!(p.points.len(), 2);
     }
 

@@ -42,6 +42,7 @@ pub mod file;
 pub mod mlp;
 pub mod qtable;
 pub mod shield;
+pub mod train;
 
 use shared_types::{Action, Header};
 use sim::geometry::{Pose2, Vec2};
@@ -102,7 +103,7 @@ impl Policy {
         match self {
             Self::Dqn(net) => net.forward(obs),
             Self::QTable(t) => t.q_obs(obs),
-            Self::Dwa(p) => p.scores(pose, goal, occupancy.0, occupancy.1),
+            Self::Dwa(p) => p.scores_with_clearance(obs, pose, goal, occupancy.0, occupancy.1),
         }
     }
 }
@@ -176,8 +177,33 @@ pub fn decide_from_scan(
     decide(policy, &obs, pose, goal, occupancy, shield)
 }
 
-/// A policy by name (`dwa`) or from a policy file.
+/// The shipped DQN (`policies/dqn.floepol`, trained by `floe train --algo dqn`), embedded
+/// so that `floe-policy` needs no file.
+pub const SHIPPED_DQN: &[u8] = include_bytes!("../../../policies/dqn.floepol");
+
+/// The shipped Q table (`policies/ql.floepol`, trained by `floe train --algo ql`).
+pub const SHIPPED_QL: &[u8] = include_bytes!("../../../policies/ql.floepol");
+
+/// The names [`load_policy`] resolves without a file: the shipped DQN, the shipped Q
+/// table, and the classical baseline.
+pub const BUILTIN_POLICIES: [&str; 3] = ["dqn", "ql", "dwa"];
+
+/// The embedded policy file of a built-in learned policy (`"dqn"` or `"ql"`).
+pub fn shipped_file(name: &str) -> Option<Result<file::PolicyFile, file::PolicyFileError>> {
+    let (bytes, label) = match name {
+        "dqn" => (SHIPPED_DQN, "(built-in dqn) policies/dqn.floepol"),
+        "ql" => (SHIPPED_QL, "(built-in ql) policies/ql.floepol"),
+        _ => return None,
+    };
+    Some(file::PolicyFile::from_bytes(bytes, label))
+}
+
+/// A policy by name (`dqn`, `ql`: the shipped ones, embedded; `dwa`: the classical
+/// baseline) or from a policy file.
 pub fn load_policy(name_or_path: &str) -> Result<Policy, file::PolicyFileError> {
+    if let Some(f) = shipped_file(name_or_path) {
+        return Ok(Policy::from(f?.policy));
+    }
     match name_or_path {
         "dwa" => Ok(Policy::Dwa(DwaParams::default())),
         path => Ok(Policy::from(
@@ -231,6 +257,21 @@ mod tests {
                 assert_eq!((d.v, d.omega), action_twist(d.index));
             }
         }
+    }
+
+    #[test]
+    fn shipped_policies_load_by_name() {
+        assert_eq!(load_policy("dqn").unwrap().name(), "dqn");
+        assert_eq!(load_policy("ql").unwrap().name(), "ql");
+        assert_eq!(load_policy("dwa").unwrap().name(), "dwa");
+        let f = shipped_file("dqn").unwrap().unwrap();
+        assert_eq!(f.header.algorithm, file::Algorithm::Dqn);
+        assert!(f.header.training.episodes > 0);
+        assert!(shipped_file("nope").is_none());
+        let e = load_policy("/nonexistent/x.floepol")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("/nonexistent/x.floepol") && !e.contains('\n'));
     }
 
     #[test]

@@ -35,8 +35,9 @@ struct Args {
     /// Topic namespace (default: $FLOE_NS, else "default").
     #[arg(long)]
     ns: Option<String>,
-    /// `dwa` (the built-in classical baseline) or a policy file (DQN or Q table).
-    #[arg(long, default_value = "dwa")]
+    /// `dqn` (the shipped DQN, embedded), `ql` (the shipped Q table), `dwa` (the classical
+    /// baseline) or a policy file (DQN or Q table).
+    #[arg(long, default_value = "dqn")]
     policy: String,
     /// The scenario whose sensor parameters the observation uses.
     #[arg(long, default_value = "paper-case1")]
@@ -148,6 +149,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(actions.sent());
+    stats.missed = scans.missed() + poses.missed() + occupancy.missed() + goals.missed();
     Ok(())
 }
 
@@ -156,10 +158,10 @@ fn main() -> ExitCode {
     let shutdown = Shutdown::install();
     let mut stats = LoopStats::new("floe-policy");
     let result = run(&args, &shutdown, &mut stats);
-    if let Some(path) = &args.stats {
-        if let Err(e) = stats.write(path) {
-            eprintln!("floe-policy: error: cannot write {}: {e}", path.display());
-        }
+    if let Some(path) = &args.stats
+        && let Err(e) = stats.write(path)
+    {
+        eprintln!("floe-policy: error: cannot write {}: {e}", path.display());
     }
     match result {
         Ok(()) => ExitCode::SUCCESS,

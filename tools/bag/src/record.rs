@@ -1,0 +1,314 @@
+//! `floe-record` (run as `floe record`): floe topics into an MCAP file Foxglove opens.
+//!
+//! The recorder taps the topics like `floe topic echo` does (a spare subscriber slot,
+//! polling, never slowing a publisher; samples lost while it lagged are counted). Every
+//! second the current chunk is closed and flushed, so a recorder that is killed outright
+//! leaves a file whose samples up to the last second are readable (`floe replay` reads it;
+//! `mcap recover` restores its index); Ctrl-C, SIGTERM or `--duration` close it with the
+//! summary and indexes.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use clap::Parser;
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions};
+use serde_json::{Value, json};
+use shared_types::runtime::Shutdown;
+use shared_types::{Namespace, Pose2D, ServicePath, Topic, monotonic_ns};
+
+use floe_bag::{MESSAGE_ENCODING, SCHEMA_ENCODING, TF_TOPIC, channel_spec, message_json};
+use floe_topic::tap::{self, Tap, TapError};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "floe record",
+    version,
+    about = "Record floe topics into an MCAP file (JSON messages, Foxglove schemas, lz4 chunks)"
+)]
+struct Args {
+    /// Topics to record (scan, grid, ...); or --all.
+    topics: Vec<String>,
+    /// Record every floe topic.
+    #[arg(long, short = 'a')]
+    all: bool,
+    /// The MCAP file to write.
+    #[arg(long, short = 'o')]
+    output: PathBuf,
+    /// Overwrite the file if it exists.
+    #[arg(long, short = 'f')]
+    force: bool,
+    /// Namespace of the stack (default: $FLOE_NS, else "default").
+    #[arg(long)]
+    ns: Option<String>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Poll period of the taps, milliseconds.
+    #[arg(long, default_value_t = 1.0)]
+    poll_ms: f64,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Run at normal priority. By default the recorder runs in the idle scheduling class, so
+    /// it only uses CPU time the stack leaves (on a saturated machine it then loses samples,
+    /// counted as missed, rather than slowing the stack).
+    #[arg(long)]
+    no_idle: bool,
+}
+
+struct Channel {
+    topic: Topic,
+    tap: Box<dyn Tap>,
+    id: u16,
+    written: u64,
+}
+
+fn fail(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("floe record: error: {e}");
+    ExitCode::FAILURE
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let shutdown = Shutdown::install();
+    match run(&args, &shutdown) {
+        Ok(code) => code,
+        Err(e) => fail(e),
+    }
+}
+
+fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {
+    move |e| format!("cannot write {}: {e}", path.display())
+}
+
+fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(format!("--duration must be positive, got {d}"));
+    }
+    if !(args.poll_ms.is_finite() && args.poll_ms > 0.0 && args.poll_ms <= 1000.0) {
+        return Err(format!(
+            "--poll-ms must be within (0, 1000], got {}",
+            args.poll_ms
+        ));
+    }
+    let mut topics: Vec<Topic> = if args.all {
+        if !args.topics.is_empty() {
+            return Err("pass topics or --all, not both".into());
+        }
+        Topic::all().to_vec()
+    } else {
+        if args.topics.is_empty() {
+            return Err("name the topics to record (e.g. `floe record -o run.mcap scan grid`), or pass --all".into());
+        }
+        args.topics
+            .iter()
+            .map(|t| t.parse::<Topic>().map_err(|e| e.to_string()))
+            .collect::<Result<_, _>>()?
+    };
+    topics.sort();
+    topics.dedup();
+    if args.output.exists() && !args.force {
+        return Err(format!(
+            "{} exists; pass --force to overwrite it",
+            args.output.display()
+        ));
+    }
+
+    if !args.no_idle && !floe_topic::become_idle() {
+        eprintln!("floe record: warning: cannot switch to the idle scheduling class");
+    }
+    let node = tap::tap_node("floe-record", ns).map_err(|e| e.to_string())?;
+    let mut taps = Vec::new();
+    for &topic in &topics {
+        match tap::open_typed(&node, ServicePath { ns, topic }, false) {
+            Ok(t) => taps.push((topic, t)),
+            Err(e @ TapError::UnknownType { .. }) => {
+                eprintln!("floe record: warning: not recording {topic}: {e}")
+            }
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    if taps.is_empty() {
+        return Err("no topic left to record".into());
+    }
+
+    let file = File::create(&args.output)
+        .map_err(|e| format!("cannot create {}: {e}", args.output.display()))?;
+    let me = mcap_err(&args.output);
+    let options = WriteOptions::new()
+        .compression(Some(Compression::Lz4))
+        .profile("")
+        .chunk_size(Some(4 * 1024 * 1024));
+    let mut writer = options
+        .create(BufWriter::with_capacity(1 << 20, file))
+        .map_err(&me)?;
+    let unix_now = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mono_now = monotonic_ns();
+    writer
+        .write_metadata(&Metadata {
+            name: "floe".into(),
+            metadata: BTreeMap::from([
+                ("namespace".into(), ns.to_string()),
+                ("clock".into(), "CLOCK_MONOTONIC".into()),
+                (
+                    "unix_time_at_monotonic_zero_ns".into(),
+                    unix_now.saturating_sub(mono_now).to_string(),
+                ),
+                (
+                    "recorder".into(),
+                    format!("floe-record {}", env!("CARGO_PKG_VERSION")),
+                ),
+            ]),
+        })
+        .map_err(&me)?;
+
+    let mut channels = Vec::new();
+    for (topic, t) in taps {
+        let spec = channel_spec(topic, &ns);
+        let schema = serde_json::to_vec(&spec.schema).map_err(|e| e.to_string())?;
+        let sid = writer
+            .add_schema(&spec.schema_name, SCHEMA_ENCODING, &schema)
+            .map_err(&me)?;
+        let id = writer
+            .add_channel(sid, &spec.mcap_topic, MESSAGE_ENCODING, &spec.metadata)
+            .map_err(&me)?;
+        channels.push(Channel {
+            topic,
+            tap: t,
+            id,
+            written: 0,
+        });
+    }
+    let tf = if topics.contains(&Topic::PoseEstimate) {
+        let schema = floe_bag::foxglove_json_schema("foxglove.FrameTransform");
+        let sid = writer
+            .add_schema(
+                "foxglove.FrameTransform",
+                SCHEMA_ENCODING,
+                &serde_json::to_vec(&schema).map_err(|e| e.to_string())?,
+            )
+            .map_err(&me)?;
+        Some(
+            writer
+                .add_channel(sid, TF_TOPIC, MESSAGE_ENCODING, &BTreeMap::new())
+                .map_err(&me)?,
+        )
+    } else {
+        None
+    };
+    eprintln!(
+        "floe record: recording {} topics of namespace {ns} to {} (Ctrl-C to stop)",
+        channels.len(),
+        args.output.display()
+    );
+
+    let start = Instant::now();
+    let end = args.duration.map(|d| start + Duration::from_secs_f64(d));
+    let poll = Duration::from_secs_f64(args.poll_ms * 1e-3);
+    let mut last_flush = Instant::now();
+    let mut batch: Vec<(u64, u16, u32, u64, Vec<u8>)> = Vec::new();
+    let mut tf_written = 0u64;
+    let mut failure: Option<String> = None;
+    loop {
+        for c in channels.iter_mut() {
+            let topic = c.topic;
+            let id = c.id;
+            let r = c.tap.drain(&mut |s| {
+                let now = monotonic_ns();
+                let h = s.header();
+                let Some(sample) = s.sample() else { return };
+                let Some(v) = message_json(topic, sample) else {
+                    return;
+                };
+                let bytes = serde_json::to_vec(&v).unwrap_or_default();
+                batch.push((h.stamp_ns, id, h.seq as u32, now, bytes));
+                if let (Some(tf), Some(p)) = (tf, sample.downcast_ref::<Pose2D>())
+                    && topic == Topic::PoseEstimate
+                {
+                    let bytes =
+                        serde_json::to_vec(&floe_bag::transform_json(p)).unwrap_or_default();
+                    batch.push((h.stamp_ns, tf, h.seq as u32, now, bytes));
+                }
+            });
+            match r {
+                Ok(n) => c.written += n as u64,
+                Err(e) => {
+                    failure = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        // one poll round in stamp order (each topic is in order already)
+        batch.sort_by_key(|m| (m.0, m.1));
+        for (log_time, channel_id, sequence, publish_time, data) in batch.drain(..) {
+            if Some(channel_id) == tf {
+                tf_written += 1;
+            }
+            if let Err(e) = writer.write_to_known_channel(
+                &MessageHeader {
+                    channel_id,
+                    sequence,
+                    log_time,
+                    publish_time,
+                },
+                &data,
+            ) {
+                failure = Some(me(e));
+                break;
+            }
+        }
+        if failure.is_some() {
+            break;
+        }
+        if last_flush.elapsed() >= Duration::from_secs(1) {
+            // closes the chunk: everything so far survives a kill
+            if let Err(e) = writer.flush() {
+                failure = Some(me(e));
+                break;
+            }
+            last_flush = Instant::now();
+        }
+        if shutdown.requested() || end.is_some_and(|e| Instant::now() >= e) {
+            break;
+        }
+        std::thread::sleep(poll);
+    }
+    let finished = writer.finish().map_err(&me);
+    let summary = json!({
+        "file": args.output.display().to_string(),
+        "namespace": ns.as_str(),
+        "seconds": start.elapsed().as_secs_f64(),
+        "topics": channels.iter().map(|c| (c.topic.name().to_owned(), json!({
+            "messages": c.written,
+            "missed": c.tap.missed(),
+        }))).collect::<serde_json::Map<String, Value>>(),
+        "derived_tf_messages": tf_written,
+    });
+    if args.json {
+        floe_topic::out_line(&summary.to_string());
+    } else {
+        let total: u64 = channels.iter().map(|c| c.written).sum();
+        let missed: u64 = channels.iter().map(|c| c.tap.missed()).sum();
+        eprintln!(
+            "floe record: wrote {total} messages ({missed} missed) of {} topics to {} in {:.1} s",
+            channels.len(),
+            args.output.display(),
+            start.elapsed().as_secs_f64()
+        );
+    }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    finished?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,300 @@
+//! `floe-replay` (run as `floe replay`): publishes the topics of an MCAP recording again.
+//!
+//! Samples go out in log-time order at the recorded pace (times `--speed`), each decoded from
+//! its JSON message straight into a shared-memory loan. The contents are the recorded ones,
+//! stamps included (`--restamp` moves the stamps to the replay's own clock, for `floe topic
+//! delay` or processes that compare stamps with the clock); only `header.seq` is the
+//! replaying publisher's own, as for every floe publisher. A file cut short (a recorder that
+//! was killed) is replayed up to its last complete chunk.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::Parser;
+use mcap::read::Options;
+use serde_json::{Value, json};
+use shared_types::runtime::Shutdown;
+use shared_types::{FloeNode, Namespace, Publisher, ServicePath, Topic, monotonic_ns};
+
+use floe_topic::codec::{self, Codec, CodecVisitor};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "floe replay",
+    version,
+    about = "Publish the topics of an MCAP recording again, in a namespace"
+)]
+struct Args {
+    /// The MCAP file (written by `floe record`).
+    file: PathBuf,
+    /// Only these topics (default: every recorded floe topic).
+    topics: Vec<String>,
+    /// Namespace to publish in (default: $FLOE_NS, else "default").
+    #[arg(long)]
+    ns: Option<String>,
+    /// Playback speed factor (2 = twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Rewrite the stamps (stamp_ns, origin_stamp_ns) onto the replay's clock.
+    #[arg(long)]
+    restamp: bool,
+    /// Seconds to wait before the first sample (for subscribers to connect).
+    #[arg(long, default_value_t = 0.2)]
+    delay: f64,
+    /// Seconds to keep the publishers after the last sample (for subscribers to drain).
+    #[arg(long, default_value_t = 0.5)]
+    linger: f64,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A publisher of one topic that takes JSON messages.
+trait JsonPublisher {
+    fn publish(&self, v: &Value, restamp: &dyn Fn(u64) -> u64) -> Result<(), String>;
+}
+
+struct Typed<T: Codec>(Publisher<T>);
+
+impl<T: Codec> JsonPublisher for Typed<T> {
+    fn publish(&self, v: &Value, restamp: &dyn Fn(u64) -> u64) -> Result<(), String> {
+        let mut s = self.0.loan().map_err(|e| e.to_string())?.zeroed();
+        // decoded in place into the loan; an undecodable message is dropped unsent
+        s.decode_from(v).map_err(|e| e.to_string())?;
+        let h = s.header_mut();
+        h.stamp_ns = restamp(h.stamp_ns);
+        h.origin_stamp_ns = restamp(h.origin_stamp_ns);
+        s.send().map(|_| ()).map_err(|e| e.to_string())
+    }
+}
+
+struct Open<'a> {
+    node: &'a FloeNode,
+    path: ServicePath,
+}
+
+impl CodecVisitor for Open<'_> {
+    type Output = Result<Box<dyn JsonPublisher>, String>;
+    fn visit<T: Codec>(self, _: Topic) -> Self::Output {
+        let p = self
+            .node
+            .publisher_at::<T>(self.path)
+            .map_err(|e| e.to_string())?;
+        Ok(Box::new(Typed(p)))
+    }
+}
+
+fn fail(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("floe replay: error: {e}");
+    ExitCode::FAILURE
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let shutdown = Shutdown::install();
+    match run(&args, &shutdown) {
+        Ok(code) => code,
+        Err(e) => fail(e),
+    }
+}
+
+struct Msg {
+    log_time: u64,
+    topic: Topic,
+    data: Vec<u8>,
+}
+
+/// Reads every replayable message of the file, sorted by log time.
+fn read(args: &Args, wanted: &[Topic]) -> Result<(Vec<Msg>, Vec<String>), String> {
+    let path = &args.file;
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(format!(
+            "{} is not an MCAP file (it does not start with the MCAP magic)",
+            path.display()
+        ));
+    }
+    let mut warnings = Vec::new();
+    let stream = mcap::MessageStream::new_with_options(&bytes, Options::IgnoreEndMagic.into())
+        .map_err(|e| format!("{} is not a readable MCAP file: {e}", path.display()))?;
+    let mut msgs = Vec::new();
+    let mut refused: BTreeMap<String, String> = BTreeMap::new();
+    for (read_count, m) in stream.enumerate() {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                warnings.push(format!(
+                    "{} is damaged or cut short after {read_count} messages ({e}); replaying those",
+                    path.display()
+                ));
+                break;
+            }
+        };
+        let topic = match floe_bag::channel_topic(&m.channel.metadata) {
+            Ok(Some(t)) => t,
+            Ok(None) => continue,
+            Err(e) => {
+                refused.entry(m.channel.topic.clone()).or_insert(e);
+                continue;
+            }
+        };
+        if m.channel.message_encoding != floe_bag::MESSAGE_ENCODING {
+            refused.entry(m.channel.topic.clone()).or_insert(format!(
+                "message encoding {:?}, not json",
+                m.channel.message_encoding
+            ));
+            continue;
+        }
+        if !wanted.is_empty() && !wanted.contains(&topic) {
+            continue;
+        }
+        msgs.push(Msg {
+            log_time: m.log_time,
+            topic,
+            data: m.data.into_owned(),
+        });
+    }
+    for (channel, why) in refused {
+        warnings.push(format!("not replaying channel {channel}: {why}"));
+    }
+    // stable: equal log times keep the file's order
+    msgs.sort_by_key(|m| m.log_time);
+    Ok((msgs, warnings))
+}
+
+fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    if !(args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1000.0) {
+        return Err(format!(
+            "--speed must be within (0, 1000], got {}",
+            args.speed
+        ));
+    }
+    for (name, v) in [("--delay", args.delay), ("--linger", args.linger)] {
+        if !(v.is_finite() && (0.0..=3600.0).contains(&v)) {
+            return Err(format!("{name} must be within [0, 3600] s, got {v}"));
+        }
+    }
+    let wanted: Vec<Topic> = args
+        .topics
+        .iter()
+        .map(|t| t.parse::<Topic>().map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let (msgs, warnings) = read(args, &wanted)?;
+    for w in &warnings {
+        eprintln!("floe replay: warning: {w}");
+    }
+    if msgs.is_empty() {
+        return Err(format!(
+            "{} holds no floe messages to replay{}",
+            args.file.display(),
+            if wanted.is_empty() {
+                ""
+            } else {
+                " on the chosen topics"
+            }
+        ));
+    }
+    let node = floe_topic::tap::tap_node("floe-replay", ns).map_err(|e| e.to_string())?;
+    let mut publishers: BTreeMap<Topic, Box<dyn JsonPublisher>> = BTreeMap::new();
+    for m in &msgs {
+        if let std::collections::btree_map::Entry::Vacant(e) = publishers.entry(m.topic) {
+            e.insert(codec::visit(
+                m.topic,
+                Open {
+                    node: &node,
+                    path: ServicePath { ns, topic: m.topic },
+                },
+            )?);
+        }
+    }
+    eprintln!(
+        "floe replay: {} messages on {} topics into namespace {ns} at {}x",
+        msgs.len(),
+        publishers.len(),
+        args.speed
+    );
+    sleep_until(
+        Instant::now() + Duration::from_secs_f64(args.delay),
+        shutdown,
+    );
+
+    let first = msgs[0].log_time;
+    let start = Instant::now();
+    let start_ns = monotonic_ns();
+    let speed = args.speed;
+    let restamp_fn = |t: u64| -> u64 {
+        start_ns.saturating_add((t.saturating_sub(first) as f64 / speed) as u64)
+    };
+    let identity = |t: u64| t;
+    let restamp: &dyn Fn(u64) -> u64 = if args.restamp { &restamp_fn } else { &identity };
+    let mut sent: BTreeMap<Topic, u64> = BTreeMap::new();
+    let mut bad: BTreeMap<Topic, (u64, String)> = BTreeMap::new();
+    let mut interrupted = false;
+    for m in &msgs {
+        let at =
+            start + Duration::from_secs_f64(m.log_time.saturating_sub(first) as f64 * 1e-9 / speed);
+        if !sleep_until(at, shutdown) {
+            interrupted = true;
+            break;
+        }
+        let result = serde_json::from_slice::<Value>(&m.data)
+            .map_err(|e| format!("not JSON: {e}"))
+            .and_then(|v| publishers[&m.topic].publish(&v, restamp));
+        match result {
+            Ok(()) => *sent.entry(m.topic).or_default() += 1,
+            Err(e) => {
+                let entry = bad.entry(m.topic).or_insert((0, e));
+                entry.0 += 1;
+            }
+        }
+    }
+    if !interrupted {
+        sleep_until(
+            Instant::now() + Duration::from_secs_f64(args.linger),
+            shutdown,
+        );
+    }
+    for (t, (n, e)) in &bad {
+        eprintln!("floe replay: warning: skipped {n} undecodable {t} messages (first: {e})");
+    }
+    let total: u64 = sent.values().sum();
+    if args.json {
+        let v = json!({
+            "file": args.file.display().to_string(),
+            "namespace": ns.as_str(),
+            "published": sent.iter().map(|(t, n)| (t.name().to_owned(), Value::from(*n))).collect::<serde_json::Map<_, _>>(),
+            "skipped": bad.iter().map(|(t, (n, _))| (t.name().to_owned(), Value::from(*n))).collect::<serde_json::Map<_, _>>(),
+            "interrupted": interrupted,
+            "seconds": start.elapsed().as_secs_f64(),
+        });
+        floe_topic::out_line(&v.to_string());
+    } else {
+        eprintln!(
+            "floe replay: published {total} messages in {:.1} s{}",
+            start.elapsed().as_secs_f64(),
+            if interrupted { " (interrupted)" } else { "" }
+        );
+    }
+    Ok(if interrupted {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Sleeps until `at` unless Ctrl-C comes first; `false` if it did.
+fn sleep_until(at: Instant, shutdown: &Shutdown) -> bool {
+    loop {
+        if shutdown.requested() {
+            return false;
+        }
+        let now = Instant::now();
+        if now >= at {
+            return true;
+        }
+        std::thread::sleep((at - now).min(Duration::from_millis(20)));
+    }
+}

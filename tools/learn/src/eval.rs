@@ -1,0 +1,707 @@
+//! `floe eval`: policies x scenarios x seeds, measured.
+//!
+//! Episode `i` of a (scenario, policy) pair runs with seed `seed + i` (what
+//! `floe-sim --seed seed+i --episodes 1` runs, and `InProcessStack::run_episode(seed, i)`).
+//! The scenario `random` means the generator: episode `i` runs on world
+//! `random:<seed + i>`, so `--episodes 100` is 100 worlds.
+//!
+//! In-process (the default) every episode goes through `floe_pipeline::InProcessStack`,
+//! the four processes' step functions composed tick for tick (SLAM-lite and the safety
+//! shield included, as deployed), on `--jobs` threads. With `--ipc` every episode starts
+//! the four real binaries in lockstep under a namespace of their own and reads
+//! `floe-sim`'s JSON summary and trajectory: the same seeds give the same results.
+//!
+//! Per row: rates over all episodes; path length, path ratio (path length over the
+//! scenario's shortest feasible path) and simulated time over the *successful* episodes
+//! (the paper's Table 3 reports the runs that reached the target); decision time (the
+//! observation, the policy and the shield, per tick) as p50/p99 over every decision
+//! (in-process only: through IPC it is the end-to-end latency that is measured).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use floe_pipeline::{InProcessStack, StackOptions};
+use floe_policy::Policy;
+use floe_policy::shield::ShieldParams;
+use serde::Serialize;
+use sim::geometry::Vec2;
+use sim::scenario::Scenario;
+
+use crate::run::write_file;
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalConfig {
+    pub scenarios: Vec<String>,
+    pub policies: Vec<String>,
+    pub episodes: u32,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub ipc: bool,
+    pub shield: bool,
+    pub jobs: usize,
+    /// Where the floe binaries are (for `--ipc`).
+    pub bin_dir: PathBuf,
+    pub quiet: bool,
+}
+
+/// One episode's result.
+#[derive(Debug, Clone)]
+pub struct EpisodeResult {
+    pub world: String,
+    pub seed: u64,
+    pub outcome: String,
+    pub path_length_m: f64,
+    pub shortest_m: f64,
+    pub sim_time_s: f64,
+    pub ticks: u64,
+    pub min_clearance_m: f64,
+    pub decision_ns: Vec<u32>,
+    pub e2e_p50_us: Option<f64>,
+    pub trajectory: Vec<Vec2>,
+}
+
+/// One row of the report (a scenario x policy pair).
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub scenario: String,
+    pub policy: String,
+    pub mode: &'static str,
+    pub shield: bool,
+    pub episodes: usize,
+    pub first_seed: u64,
+    pub success_rate: f64,
+    pub collision_rate: f64,
+    pub timeout_rate: f64,
+    /// Successful episodes.
+    pub path_length_m_mean: Option<f64>,
+    pub path_length_m_std: Option<f64>,
+    pub path_ratio_mean: Option<f64>,
+    pub path_ratio_max: Option<f64>,
+    pub shortest_path_m_mean: f64,
+    pub sim_time_s_mean: Option<f64>,
+    pub min_clearance_m_mean: f64,
+    pub decision_us_p50: Option<f64>,
+    pub decision_us_p99: Option<f64>,
+    pub e2e_latency_us_p50: Option<f64>,
+    pub wall_s: f64,
+    /// Per episode: (seed, outcome, path length) for cross-checks.
+    #[serde(skip)]
+    pub results: Vec<EpisodeResult>,
+}
+
+/// A policy to evaluate: its report name, the policy, and the `--policy` argument for
+/// `floe-policy`.
+#[derive(Debug, Clone)]
+pub struct PolicySel {
+    pub name: String,
+    pub policy: Policy,
+    pub arg: String,
+}
+
+/// Resolves `dqn`, `ql`, `dwa` (built in) or a policy file.
+pub fn resolve_policy(s: &str) -> Result<PolicySel, String> {
+    let policy = floe_policy::load_policy(s).map_err(|e| e.to_string())?;
+    let (name, arg) = if floe_policy::BUILTIN_POLICIES.contains(&s) {
+        (s.to_string(), s.to_string())
+    } else {
+        let p = Path::new(s);
+        let name = p
+            .file_stem()
+            .map(|x| x.to_string_lossy().into_owned())
+            .unwrap_or_else(|| s.to_string());
+        let abs = std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+        (name, abs.display().to_string())
+    };
+    Ok(PolicySel { name, policy, arg })
+}
+
+/// A scenario to evaluate on.
+#[derive(Debug, Clone)]
+pub enum ScenarioSel {
+    Fixed {
+        scenario: Box<Scenario>,
+        shortest_m: f64,
+    },
+    Random,
+}
+
+impl ScenarioSel {
+    pub fn parse(s: &str) -> Result<Self, String> {
+        if s == "random" {
+            return Ok(Self::Random);
+        }
+        let scenario = Scenario::load(s).map_err(|e| e.to_string())?;
+        let shortest_m = sim::path::shortest_path(&scenario)
+            .ok_or_else(|| format!("scenario {s} has no feasible route from start to goal"))?
+            .length_m as f64;
+        Ok(Self::Fixed {
+            scenario: Box::new(scenario),
+            shortest_m,
+        })
+    }
+
+    /// The world of episode `i` of a run seeded `seed`, its `--scenario` argument and its
+    /// shortest path.
+    pub fn world(&self, seed: u64, i: u32) -> (Scenario, String, f64) {
+        match self {
+            Self::Fixed {
+                scenario,
+                shortest_m,
+            } => {
+                let arg = scenario.name.clone();
+                (scenario.as_ref().clone(), arg, *shortest_m)
+            }
+            Self::Random => {
+                let ws = seed.wrapping_add(i as u64);
+                let s = sim::random_world::generate(ws);
+                let len = sim::path::shortest_path(&s).map_or(f64::NAN, |p| p.length_m as f64);
+                (s, format!("random:{ws}"), len)
+            }
+        }
+    }
+}
+
+/// Runs one episode in-process.
+pub fn run_in_process(
+    scenario: &Scenario,
+    world: &str,
+    shortest_m: f64,
+    policy: &Policy,
+    seed: u64,
+    shield: bool,
+) -> Result<EpisodeResult, String> {
+    let options = StackOptions {
+        shield: shield.then(ShieldParams::default),
+        ..StackOptions::default()
+    };
+    let stack = InProcessStack::new(scenario.clone(), policy.clone(), options)?;
+    let run = stack.run_episode(seed, 0);
+    Ok(EpisodeResult {
+        world: world.to_string(),
+        seed,
+        outcome: run.summary.outcome.to_string(),
+        path_length_m: run.summary.path_length_m,
+        shortest_m,
+        sim_time_s: run.summary.sim_time_s,
+        ticks: run.summary.ticks,
+        min_clearance_m: run.summary.min_clearance_m,
+        decision_ns: run.decision_ns,
+        e2e_p50_us: None,
+        trajectory: run.trajectory.iter().map(|p| p.position()).collect(),
+    })
+}
+
+struct Guard(Vec<Child>);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        for c in self.0.iter().rev() {
+            let _ = nix::sys::signal::kill(
+                nix::unistd::Pid::from_raw(c.id() as i32),
+                nix::sys::signal::Signal::SIGINT,
+            );
+        }
+        let deadline = Instant::now() + Duration::from_secs(5);
+        for c in &mut self.0 {
+            loop {
+                match c.try_wait() {
+                    Ok(Some(_)) => break,
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(5))
+                    }
+                    _ => {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Runs one episode through the four real processes in lockstep.
+pub fn run_ipc(
+    bin_dir: &Path,
+    world: &str,
+    shortest_m: f64,
+    policy_arg: &str,
+    seed: u64,
+    shield: bool,
+) -> Result<EpisodeResult, String> {
+    static N: AtomicU32 = AtomicU32::new(0);
+    let ns = format!(
+        "eval{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    );
+    let tmp = std::env::temp_dir().join(format!("floe-{ns}"));
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let traj = tmp.join("trajectory.csv");
+    let spawn = |name: &str, args: &[&str], out: Stdio| -> Result<Child, String> {
+        let exe = bin_dir.join(name);
+        Command::new(&exe)
+            .arg("--ns")
+            .arg(&ns)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(out)
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start {}: {e}", exe.display()))
+    };
+    let result = (|| {
+        let mut guard = Guard(Vec::new());
+        guard
+            .0
+            .push(spawn("floe-drive", &["--scenario", world], Stdio::null())?);
+        guard
+            .0
+            .push(spawn("floe-slam", &["--scenario", world], Stdio::null())?);
+        let mut pargs = vec!["--scenario", world, "--policy", policy_arg];
+        if !shield {
+            pargs.push("--no-shield");
+        }
+        guard.0.push(spawn("floe-policy", &pargs, Stdio::null())?);
+        let seed_s = seed.to_string();
+        let traj_s = traj.display().to_string();
+        let mut sim = spawn(
+            "floe-sim",
+            &[
+                "--scenario",
+                world,
+                "--clock",
+                "lockstep",
+                "--seed",
+                &seed_s,
+                "--episodes",
+                "1",
+                "--trajectory",
+                &traj_s,
+            ],
+            Stdio::piped(),
+        )?;
+        let deadline = Instant::now() + Duration::from_secs(900);
+        let status = loop {
+            match sim.try_wait() {
+                Ok(Some(s)) => break s,
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(5))
+                }
+                _ => {
+                    let _ = sim.kill();
+                    let _ = sim.wait();
+                    return Err(format!("floe-sim on {world} seed {seed} did not finish"));
+                }
+            }
+        };
+        let out = sim
+            .wait_with_output()
+            .map_err(|e| format!("floe-sim output: {e}"))?;
+        drop(guard);
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text.lines().last().unwrap_or("");
+        let v: serde_json::Value = serde_json::from_str(line).map_err(|_| {
+            format!("floe-sim on {world} seed {seed} exited with {status} without a summary line")
+        })?;
+        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+        let trajectory = std::fs::read_to_string(&traj)
+            .map(|t| {
+                t.lines()
+                    .skip(1)
+                    .filter_map(|l| {
+                        let c: Vec<&str> = l.split(',').collect();
+                        Some(Vec2::new(c.get(2)?.parse().ok()?, c.get(3)?.parse().ok()?))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        Ok(EpisodeResult {
+            world: world.to_string(),
+            seed,
+            outcome: v["outcome"].as_str().unwrap_or("unknown").to_string(),
+            path_length_m: f("path_length_m"),
+            shortest_m,
+            sim_time_s: f("sim_time_s"),
+            ticks: v["ticks"].as_u64().unwrap_or(0),
+            min_clearance_m: f("min_clearance_m"),
+            decision_ns: Vec::new(),
+            e2e_p50_us: v["e2e_latency_us"]["p50"].as_f64(),
+            trajectory,
+        })
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}
+
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn std_dev(v: &[f64]) -> Option<f64> {
+    let m = mean(v)?;
+    Some((v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
+}
+
+fn quantile_us(sorted_ns: &[u32], q: f64) -> Option<f64> {
+    if sorted_ns.is_empty() {
+        return None;
+    }
+    let i = ((sorted_ns.len() - 1) as f64 * q).round() as usize;
+    Some(sorted_ns[i] as f64 / 1000.0)
+}
+
+/// Aggregates episodes into a row.
+pub fn aggregate(
+    scenario: &str,
+    policy: &str,
+    cfg: &EvalConfig,
+    results: Vec<EpisodeResult>,
+    wall_s: f64,
+) -> Row {
+    let n = results.len().max(1) as f64;
+    let rate = |o: &str| results.iter().filter(|r| r.outcome == o).count() as f64 / n;
+    let ok: Vec<&EpisodeResult> = results.iter().filter(|r| r.outcome == "goal").collect();
+    let lengths: Vec<f64> = ok.iter().map(|r| r.path_length_m).collect();
+    let ratios: Vec<f64> = ok
+        .iter()
+        .map(|r| r.path_length_m / r.shortest_m)
+        .filter(|x| x.is_finite())
+        .collect();
+    let times: Vec<f64> = ok.iter().map(|r| r.sim_time_s).collect();
+    let mut ns: Vec<u32> = results
+        .iter()
+        .flat_map(|r| r.decision_ns.iter().copied())
+        .collect();
+    ns.sort_unstable();
+    let e2e: Vec<f64> = results.iter().filter_map(|r| r.e2e_p50_us).collect();
+    let shortest: Vec<f64> = results
+        .iter()
+        .map(|r| r.shortest_m)
+        .filter(|x| x.is_finite())
+        .collect();
+    Row {
+        scenario: scenario.to_string(),
+        policy: policy.to_string(),
+        mode: if cfg.ipc { "ipc" } else { "in-process" },
+        shield: cfg.shield,
+        episodes: results.len(),
+        first_seed: cfg.seed,
+        success_rate: rate("goal"),
+        collision_rate: rate("collision"),
+        timeout_rate: rate("timeout"),
+        path_length_m_mean: mean(&lengths),
+        path_length_m_std: std_dev(&lengths),
+        path_ratio_mean: mean(&ratios),
+        path_ratio_max: ratios.iter().copied().reduce(f64::max),
+        shortest_path_m_mean: mean(&shortest).unwrap_or(f64::NAN),
+        sim_time_s_mean: mean(&times),
+        min_clearance_m_mean: mean(
+            &results
+                .iter()
+                .map(|r| r.min_clearance_m)
+                .collect::<Vec<_>>(),
+        )
+        .unwrap_or(f64::NAN),
+        decision_us_p50: quantile_us(&ns, 0.5),
+        decision_us_p99: quantile_us(&ns, 0.99),
+        e2e_latency_us_p50: mean(&e2e),
+        wall_s,
+        results,
+    }
+}
+
+/// Evaluates one (scenario, policy) pair.
+pub fn evaluate_pair(
+    cfg: &EvalConfig,
+    scen_name: &str,
+    sel: &ScenarioSel,
+    pol: &PolicySel,
+) -> Result<Row, String> {
+    let t0 = Instant::now();
+    let jobs = if cfg.ipc { 1 } else { cfg.jobs.clamp(1, 16) };
+    let run_one = |i: u32| -> Result<EpisodeResult, String> {
+        let seed = cfg.seed.wrapping_add(i as u64);
+        let (scenario, world, shortest) = sel.world(cfg.seed, i);
+        if cfg.ipc {
+            run_ipc(&cfg.bin_dir, &world, shortest, &pol.arg, seed, cfg.shield)
+        } else {
+            run_in_process(&scenario, &world, shortest, &pol.policy, seed, cfg.shield)
+        }
+    };
+    let mut results: Vec<Option<Result<EpisodeResult, String>>> =
+        (0..cfg.episodes).map(|_| None).collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..jobs)
+            .map(|j| {
+                let run_one = &run_one;
+                s.spawn(move || {
+                    (0..cfg.episodes)
+                        .filter(|i| *i as usize % jobs == j)
+                        .map(|i| (i, run_one(i)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            for (i, r) in h.join().unwrap_or_default() {
+                results[i as usize] = Some(r);
+            }
+        }
+    });
+    let results: Vec<EpisodeResult> = results
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err("an evaluation thread failed".into())))
+        .collect::<Result<_, _>>()?;
+    Ok(aggregate(
+        scen_name,
+        &pol.name,
+        cfg,
+        results,
+        t0.elapsed().as_secs_f64(),
+    ))
+}
+
+/// The paper's Table 3 values, for the report.
+const PAPER: [(&str, &str, f64, f64); 4] = [
+    ("paper-case1", "QL", 17.758, 12.314),
+    ("paper-case1", "DQL", 17.129, 7.927),
+    ("paper-case2", "QL", 18.416, 14.637),
+    ("paper-case2", "DQL", 17.235, 8.324),
+];
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        _ => "-".into(),
+    }
+}
+
+/// The file name of a scenario's picture.
+pub fn picture_name(scenario: &str) -> String {
+    let safe: String = scenario
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{safe}.png")
+}
+
+/// The Markdown report.
+pub fn report_md(cfg: &EvalConfig, rows: &[Row]) -> String {
+    let mut s = String::new();
+    let mode = if cfg.ipc {
+        "through the four real processes in lockstep (--ipc)"
+    } else {
+        "in-process (the four processes' step functions composed, bit-for-bit the lockstep stack)"
+    };
+    s.push_str("# floe eval\n\n");
+    s.push_str(&format!(
+        "{} episodes per scenario and policy, seeds {}..{}, {mode}; safety shield {}.\n\n",
+        cfg.episodes,
+        cfg.seed,
+        cfg.seed + cfg.episodes.saturating_sub(1) as u64,
+        if cfg.shield { "on" } else { "off" }
+    ));
+    let mut scenarios: Vec<&str> = Vec::new();
+    let mut policies: Vec<&str> = Vec::new();
+    for r in rows {
+        if !scenarios.contains(&r.scenario.as_str()) {
+            scenarios.push(&r.scenario);
+        }
+        if !policies.contains(&r.policy.as_str()) {
+            policies.push(&r.policy);
+        }
+    }
+    let find = |sc: &str, p: &str| rows.iter().find(|r| r.scenario == sc && r.policy == p);
+    s.push_str("## Table 3, measured\n\nDistance travelled (m) and simulated time to the goal (s), means over the successful episodes; success rate in brackets.\n\n");
+    s.push_str("| No. | Algorithm |");
+    for sc in &scenarios {
+        s.push_str(&format!(" {sc} distance (m) | {sc} time (s) |"));
+    }
+    s.push_str("\n|---|---|");
+    for _ in &scenarios {
+        s.push_str("---|---|");
+    }
+    s.push('\n');
+    for (i, p) in policies.iter().enumerate() {
+        s.push_str(&format!("| {} | {p} |", i + 1));
+        for sc in &scenarios {
+            match find(sc, p) {
+                Some(r) => s.push_str(&format!(
+                    " {} ({:.0} %) | {} |",
+                    opt(r.path_length_m_mean, 3),
+                    100.0 * r.success_rate,
+                    opt(r.sim_time_s_mean, 1)
+                )),
+                None => s.push_str(" - | - |"),
+            }
+        }
+        s.push('\n');
+    }
+    let paper_cols: Vec<&str> = scenarios
+        .iter()
+        .copied()
+        .filter(|sc| PAPER.iter().any(|p| p.0 == *sc))
+        .collect();
+    if !paper_cols.is_empty() {
+        s.push_str("\nThe paper's Table 3 (ROS-Gazebo; its \"run time\" is not simulated time to goal):\n\n| Algorithm |");
+        for sc in &paper_cols {
+            s.push_str(&format!(" {sc} distance (m) | {sc} run time (s) |"));
+        }
+        s.push_str("\n|---|");
+        for _ in &paper_cols {
+            s.push_str("---|---|");
+        }
+        s.push('\n');
+        for alg in ["QL", "DQL"] {
+            s.push_str(&format!("| {alg} |"));
+            for sc in &paper_cols {
+                if let Some(p) = PAPER.iter().find(|p| p.0 == *sc && p.1 == alg) {
+                    s.push_str(&format!(" {:.3} | {:.3} |", p.2, p.3));
+                }
+            }
+            s.push('\n');
+        }
+    }
+    s.push_str("\n## Rates\n\nPath ratio: path length over the shortest feasible path, successful episodes. Decision: observation + policy + shield per tick (in-process).\n\n");
+    s.push_str("| scenario | policy | episodes | success | collision | timeout | path (m) | shortest (m) | path ratio mean | path ratio max | sim time (s) | min clearance (m) | decision p50 (us) | decision p99 (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {} | {:.3} | {} | {} | {} | {:.3} | {} | {} |\n",
+            r.scenario,
+            r.policy,
+            r.episodes,
+            100.0 * r.success_rate,
+            100.0 * r.collision_rate,
+            100.0 * r.timeout_rate,
+            opt(r.path_length_m_mean, 3),
+            r.shortest_path_m_mean,
+            opt(r.path_ratio_mean, 3),
+            opt(r.path_ratio_max, 3),
+            opt(r.sim_time_s_mean, 1),
+            r.min_clearance_m_mean,
+            opt(r.decision_us_p50, 2),
+            opt(r.decision_us_p99, 2),
+        ));
+    }
+    s.push_str("\n## Trajectories (the paper's Figure 10)\n\nFor each scenario, the first episode of each policy drawn solid, the next nine faint; the shortest feasible path dashed grey. Colours: ");
+    let names = ["blue", "orange", "green", "purple", "red"];
+    for (i, p) in policies.iter().enumerate() {
+        s.push_str(&format!(
+            "{} {p}{}",
+            names[i % names.len()],
+            if i + 1 < policies.len() {
+                ", "
+            } else {
+                ".\n\n"
+            }
+        ));
+    }
+    for sc in &scenarios {
+        s.push_str(&format!("![{sc}]({})\n", picture_name(sc)));
+    }
+    s
+}
+
+/// Draws a scenario's picture with the policies' trajectories.
+pub fn picture(
+    sel: &ScenarioSel,
+    cfg: &EvalConfig,
+    rows: &[&Row],
+    path: &Path,
+) -> Result<(), String> {
+    let (scenario, _, _) = sel.world(cfg.seed, 0);
+    let mut pic = viz::Picture::of_scenario(&scenario, 80.0);
+    if let Some(p) = sim::path::shortest_path(&scenario) {
+        pic.dashed_path(&p.points, viz::Rgba::GREY, 1.5);
+    }
+    for (i, r) in rows.iter().enumerate() {
+        let c = viz::Rgba::SERIES[i % viz::Rgba::SERIES.len()];
+        let same_world: Vec<&EpisodeResult> = r
+            .results
+            .iter()
+            .filter(|e| e.world == r.results[0].world)
+            .take(10)
+            .collect();
+        for e in same_world.iter().skip(1) {
+            pic.path(&e.trajectory, c.with_alpha(70), 1.5);
+        }
+        if let Some(e) = same_world.first() {
+            pic.path(&e.trajectory, c, 3.0);
+        }
+    }
+    let png = pic.encode_png().map_err(|e| e.to_string())?;
+    write_file(path, &png)
+}
+
+/// Runs the whole evaluation and writes the report; returns the rows.
+pub fn run(cfg: &EvalConfig) -> Result<Vec<Row>, String> {
+    if cfg.episodes == 0 {
+        return Err("--episodes must be at least 1".into());
+    }
+    if cfg.seed >= crate::TRAIN_SEED_BIT
+        || (cfg.scenarios.iter().any(|s| s == "random")
+            && cfg.seed.saturating_add(cfg.episodes as u64) > crate::TRAIN_WORLD_BASE)
+    {
+        eprintln!(
+            "floe-eval: warning: seeds from {} overlap the training seed ranges",
+            cfg.seed
+        );
+    }
+    let scenarios: Vec<(String, ScenarioSel)> = cfg
+        .scenarios
+        .iter()
+        .map(|s| Ok((s.clone(), ScenarioSel::parse(s)?)))
+        .collect::<Result<_, String>>()?;
+    let policies: Vec<PolicySel> = cfg
+        .policies
+        .iter()
+        .map(|p| resolve_policy(p))
+        .collect::<Result<_, _>>()?;
+    if cfg.ipc {
+        for b in ["floe-sim", "floe-drive", "floe-slam", "floe-policy"] {
+            if !cfg.bin_dir.join(b).is_file() {
+                return Err(format!(
+                    "--ipc needs {} (build the workspace, or pass --bin-dir)",
+                    cfg.bin_dir.join(b).display()
+                ));
+            }
+        }
+    }
+    std::fs::create_dir_all(&cfg.out)
+        .map_err(|e| format!("cannot create {}: {e}", cfg.out.display()))?;
+    let mut rows = Vec::new();
+    for (name, sel) in &scenarios {
+        for pol in &policies {
+            let row = evaluate_pair(cfg, name, sel, pol)?;
+            if !cfg.quiet {
+                eprintln!(
+                    "{name:>14} {:>10}: success {:5.1} %  collision {:5.1} %  timeout {:5.1} %  path ratio {}  sim time {} s  ({:.1} s)",
+                    pol.name,
+                    100.0 * row.success_rate,
+                    100.0 * row.collision_rate,
+                    100.0 * row.timeout_rate,
+                    opt(row.path_ratio_mean, 3),
+                    opt(row.sim_time_s_mean, 1),
+                    row.wall_s
+                );
+            }
+            rows.push(row);
+        }
+        let mine: Vec<&Row> = rows.iter().filter(|r| &r.scenario == name).collect();
+        picture(sel, cfg, &mine, &cfg.out.join(picture_name(name)))?;
+    }
+    write_file(&cfg.out.join("report.md"), report_md(cfg, &rows).as_bytes())?;
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?;
+    write_file(&cfg.out.join("report.json"), json.as_bytes())?;
+    Ok(rows)
+}

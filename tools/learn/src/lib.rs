@@ -1,0 +1,113 @@
+//! # floe-learn: `floe train` and `floe eval`
+//!
+//! - [`replay`]: the DQN's replay memory, a preallocated ring of fixed-size transitions.
+//! - [`episodes`]: what each training episode runs on: a scenario of the mix (named
+//!   scenarios and/or the random-world generator), its seed, and a start pose.
+//! - [`dqn`]: Deep Q-learning (the paper's Algorithm 2) on two threads in lockstep.
+//! - [`ql`]: tabular Q-learning (Algorithm 1) on `floe_policy::qtable`'s discretisation.
+//! - [`run`]: what both trainers share: the episode statistics, the progress line, the
+//!   learning curve (CSV and PNG), checkpoints, validation and the policy file.
+//! - [`eval`]: `floe eval`: policies x scenarios x seeds, in-process or through the four
+//!   real processes, the report and the trajectory pictures.
+//!
+//! Seeds: training episodes use seeds with the top bit set (`>= 2^63`) and random worlds
+//! with seeds `>= 2^40`; evaluation seeds and `random:N` worlds below those are never seen
+//! in training (the evaluator warns about seeds in the training ranges).
+
+pub mod dqn;
+pub mod episodes;
+pub mod eval;
+pub mod ql;
+pub mod replay;
+pub mod run;
+pub mod shaping;
+
+pub use floe_policy::mlp::SplitMix64;
+
+/// Training episode seeds have this bit set; evaluation seeds should not.
+pub const TRAIN_SEED_BIT: u64 = 1 << 63;
+
+/// Random worlds drawn for training have seeds at or above this.
+pub const TRAIN_WORLD_BASE: u64 = 1 << 40;
+
+/// A well-mixed 64-bit hash of two values (SplitMix64's finaliser).
+pub fn mix(a: u64, b: u64) -> u64 {
+    SplitMix64(a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64()
+}
+
+/// Uniform in `[0, 1)`.
+pub fn unit(rng: &mut SplitMix64) -> f32 {
+    (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Uniform integer in `0..n` (`n > 0`).
+pub fn below(rng: &mut SplitMix64, n: usize) -> usize {
+    ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n.max(1)
+}
+
+/// The epsilon of the paper's Table 2 schedule after `episodes` finished episodes:
+/// `max(min, start * decay^episodes)`.
+pub fn epsilon(start: f32, decay: f32, min: f32, episodes: u64) -> f32 {
+    let e = start as f64 * (decay as f64).powf(episodes as f64);
+    (e as f32).max(min)
+}
+
+/// The current UTC time as RFC 3339 (`2025-01-01T00:00:00Z`), without a date crate.
+pub fn now_rfc3339() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn epsilon_schedule_follows_table_2() {
+        assert_eq!(epsilon(1.0, 0.99, 0.05, 0), 1.0);
+        assert!((epsilon(1.0, 0.99, 0.05, 1) - 0.99).abs() < 1e-6);
+        assert!((epsilon(1.0, 0.99, 0.05, 100) - 0.99f32.powi(100)).abs() < 1e-5);
+        // 0.99^298 = 0.0501, 0.99^299 = 0.0496: the floor from episode 299 on
+        assert!(epsilon(1.0, 0.99, 0.05, 298) > 0.05);
+        assert_eq!(epsilon(1.0, 0.99, 0.05, 299), 0.05);
+        assert_eq!(epsilon(1.0, 0.99, 0.05, 1_000_000), 0.05);
+        // monotone
+        let mut last = 2.0;
+        for n in 0..400 {
+            let e = epsilon(1.0, 0.99, 0.05, n);
+            assert!(e <= last);
+            last = e;
+        }
+    }
+
+    #[test]
+    fn rng_helpers_stay_in_range() {
+        let mut r = SplitMix64(1);
+        for _ in 0..10_000 {
+            assert!(below(&mut r, 5) < 5);
+            let u = unit(&mut r);
+            assert!((0.0..1.0).contains(&u));
+        }
+        assert_ne!(mix(1, 2), mix(2, 1));
+        assert!(now_rfc3339().ends_with('Z') && now_rfc3339().len() == 20);
+    }
+}
