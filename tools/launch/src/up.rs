@@ -35,7 +35,7 @@ impl Default for UpOptions {
     fn default() -> Self {
         Self {
             scenario: "paper-case1".into(),
-            policy: "dwa".into(),
+            policy: "dqn".into(),
             clock: ClockMode::Realtime,
             speed: 8.0,
             seed: 0,

@@ -553,7 +553,7 @@ pub fn report_md(cfg: &EvalConfig, rows: &[Row]) -> String {
         .filter(|sc| PAPER.iter().any(|p| p.0 == *sc))
         .collect();
     if !paper_cols.is_empty() {
-        s.push_str("\nThe paper's Table 3 (ROS-Gazebo; its \"run time\" is not simulated time to goal):\n\n| Algorithm |");
+        s.push_str("\nThe paper's Table 3 (ROS-Gazebo; its \"run time\" is not explained):\n\n| Algorithm |");
         for sc in &paper_cols {
             s.push_str(&format!(" {sc} distance (m) | {sc} run time (s) |"));
         }

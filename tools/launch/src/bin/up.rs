@@ -29,8 +29,8 @@ struct Args {
     /// A built-in scenario, random:SEED, or a TOML file.
     #[arg(long, default_value = "paper-case1")]
     scenario: String,
-    /// `dwa` (built-in baseline) or a policy file.
-    #[arg(long, default_value = "dwa")]
+    /// `dqn` (the shipped DQN), `ql` (the shipped Q table), `dwa` (classical baseline) or a policy file.
+    #[arg(long, default_value = "dqn")]
     policy: String,
     /// realtime or lockstep.
     #[arg(long, default_value = "realtime")]

@@ -20,6 +20,12 @@ enum Algo {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Keep {
+    Best,
+    Last,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum ShapingArg {
     Geodesic,
     Euclidean,
@@ -61,6 +67,9 @@ struct Args {
     /// Write a checkpoint (<stem>.ckpt.floepol next to --out) every this many episodes; 0: never.
     #[arg(long, default_value_t = 250)]
     checkpoint_every: u64,
+    /// What --out gets: the best-validated policy, or the last one.
+    #[arg(long, value_enum, default_value = "best")]
+    keep: Keep,
     /// Also keep every checkpoint as DIR/ep<N>.floepol.
     #[arg(long)]
     checkpoint_dir: Option<PathBuf>,
@@ -288,7 +297,15 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
                 );
                 m.insert("validation".into(), s.to_json());
             }
-            (dqn::loaded(&t), info, hyper, m, t.stats.rows)
+            m.insert(
+                "kept".into(),
+                json!(format!("{:?}", args.keep).to_lowercase()),
+            );
+            let policy = match args.keep {
+                Keep::Best => dqn::loaded(&t),
+                Keep::Last => LoadedPolicy::Dqn(t.last.clone()),
+            };
+            (policy, info, hyper, m, t.stats.rows)
         }
         Algo::Ql => {
             let cfg = ql::QlConfig {
@@ -343,7 +360,15 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
                 m.insert("selected_at_episode".into(), json!(n));
                 m.insert("validation".into(), s.to_json());
             }
-            (LoadedPolicy::QTable(t.table), info, hyper, m, t.stats.rows)
+            m.insert(
+                "kept".into(),
+                json!(format!("{:?}", args.keep).to_lowercase()),
+            );
+            let policy = match args.keep {
+                Keep::Best => LoadedPolicy::QTable(t.table),
+                Keep::Last => LoadedPolicy::QTable(t.last),
+            };
+            (policy, info, hyper, m, t.stats.rows)
         }
     };
     let last = rows.last();

@@ -1,0 +1,53 @@
+//! Missions: the real four-process stack in lockstep with the shipped DQN reaches the
+//! goal without collision, and its exit summary's path length equals the in-process
+//! composition's for the same seed.
+//!
+//! hallway-payload is not in the list: the shipped DQN (trained unloaded) collides there
+//! (0 of 5 seeds in-process); that is open work, not hidden here.
+
+use floe_pipeline::{InProcessStack, StackOptions};
+use floe_tests::TempDir;
+use sim::scenario::Scenario;
+
+fn mission(scenario: &str, seed: u64) {
+    let dir = TempDir::new("mission");
+    let (summary, traj, _) = floe_tests::run_lockstep(scenario, seed, "dqn", &dir);
+    assert_eq!(
+        summary["outcome"], "goal",
+        "{scenario} seed {seed}: {summary}"
+    );
+    assert!(summary["min_clearance_m"].as_f64().unwrap() > 0.0);
+    let stack = InProcessStack::new(
+        Scenario::load(scenario).unwrap(),
+        floe_policy::load_policy("dqn").unwrap(),
+        StackOptions::default(),
+    )
+    .unwrap();
+    let run = stack.run_episode(seed, 0);
+    assert_eq!(
+        summary["path_length_m"].as_f64().unwrap(),
+        run.summary.path_length_m,
+        "{scenario}"
+    );
+    assert_eq!(traj.len(), run.trajectory.len(), "{scenario}");
+}
+
+#[test]
+fn paper_case1() {
+    mission("paper-case1", 0);
+}
+
+#[test]
+fn paper_case2() {
+    mission("paper-case2", 0);
+}
+
+#[test]
+fn club_room() {
+    mission("club-room", 0);
+}
+
+#[test]
+fn hallway() {
+    mission("hallway", 0);
+}
