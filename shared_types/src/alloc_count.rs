@@ -68,8 +68,10 @@ pub struct LoopStats {
     pub loans: u64,
     /// WaitSet wake-ups while counting (two iceoryx2 allocations each).
     pub waitset_wakeups: u64,
-    /// Samples lost to full buffers (gaps in the publishers' sequence numbers), all inputs.
+    /// Samples lost to full buffers (gaps in the publishers' sequence numbers), all inputs,
+    /// in the steady state (see [`LoopStats::set_missed`]).
     pub missed: u64,
+    missed_at_start: Option<u64>,
     counting: bool,
     mark_allocs: u64,
     mark_sent: u64,
@@ -98,6 +100,16 @@ impl LoopStats {
             self.counting = false;
             self.allocations += allocations() - self.mark_allocs;
             self.loans += sent - self.mark_sent;
+        }
+    }
+
+    /// Records the inputs' missed-sample total: the first call (at the start of counting)
+    /// sets the baseline, later calls set [`missed`](Self::missed) to the growth since, so
+    /// samples lost while connections are set up at start-up do not count.
+    pub fn set_missed(&mut self, total: u64) {
+        match self.missed_at_start {
+            None => self.missed_at_start = Some(total),
+            Some(base) => self.missed = total.saturating_sub(base),
         }
     }
 

@@ -156,6 +156,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
             seen_ticks += 1;
             if seen_ticks == WARMUP_TICKS {
                 stats.start(sent());
+                stats.set_missed(
+                    ticks.missed() + truth.missed() + actions.missed() + estops.missed(),
+                );
             }
             stats.tick();
             if st.episode != Some(t.episode) {
@@ -202,7 +205,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(sent());
-    stats.missed = ticks.missed() + truth.missed() + actions.missed() + estops.missed();
+    stats.set_missed(ticks.missed() + truth.missed() + actions.missed() + estops.missed());
     Ok(())
 }
 

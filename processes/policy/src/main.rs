@@ -132,6 +132,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
             decisions += 1;
             if decisions == WARMUP_TICKS {
                 stats.start(actions.sent());
+                stats.set_missed(
+                    scans.missed() + poses.missed() + occupancy.missed() + goals.missed(),
+                );
             }
             stats.tick();
             let d = floe_policy::decide_from_scan(
@@ -149,7 +152,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(actions.sent());
-    stats.missed = scans.missed() + poses.missed() + occupancy.missed() + goals.missed();
+    stats.set_missed(scans.missed() + poses.missed() + occupancy.missed() + goals.missed());
     Ok(())
 }
 

@@ -278,6 +278,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
         loop {
             if core.world().tick() == WARMUP_TICKS {
                 stats.start(ports.sent());
+                if k == 0 {
+                    stats.set_missed(ports.cmds.missed());
+                }
             }
             stats.tick();
             if core.world().tick() % 10 == 0 {
@@ -357,7 +360,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
             }
         }
         stats.stop(ports.sent());
-        stats.missed = ports.cmds.missed();
+        stats.set_missed(ports.cmds.missed());
         if let Some(w) = trajectory.as_mut() {
             if !interrupted {
                 floe_sim::write_pose_row(w, &core);

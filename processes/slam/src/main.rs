@@ -113,6 +113,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
             steps += 1;
             if steps == WARMUP_TICKS {
                 stats.start(sent());
+                stats.set_missed(scans.missed() + odoms.missed() + episodes.missed());
             }
             stats.tick();
             let out = slam.step(&scan, pose);
@@ -144,7 +145,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         }
     }
     stats.stop(sent());
-    stats.missed = scans.missed() + odoms.missed() + episodes.missed();
+    stats.set_missed(scans.missed() + odoms.missed() + episodes.missed());
     Ok(())
 }
 
