@@ -158,19 +158,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let shutdown = Shutdown::install();
-    let mut stats = LoopStats::new("floe-policy");
-    let result = run(&args, &shutdown, &mut stats);
-    if let Some(path) = &args.stats
-        && let Err(e) = stats.write(path)
-    {
-        eprintln!("floe-policy: error: cannot write {}: {e}", path.display());
-    }
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("floe-policy: error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    shared_types::runtime::process_main("floe-policy", args.stats.as_deref(), |shutdown, stats| {
+        run(&args, shutdown, stats)
+    })
 }
