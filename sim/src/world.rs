@@ -74,6 +74,63 @@ impl StaticMap {
             .map(|(_, t)| t)
     }
 
+    /// [`StaticMap::cast_ray`] for a whole fan of rays from one origin at once:
+    /// `best[i]` becomes the distance along `dirs[i]`, beam `i` of a full circle whose beam 0
+    /// points at world angle `angle_0` (successive beams `TAU / SCAN_BEAMS` apart). The same
+    /// numbers as `cast_ray` ray by ray, bit for bit (the same ray-box test, and the nearest
+    /// hit does not depend on the order boxes are tried in), but without a tree walk per ray:
+    /// each box is tried only on the beams within its angular extent seen from `origin`
+    /// (widened by two beams either side), so a scan costs about one box test per beam and
+    /// box edge in view.
+    pub fn cast_fan(
+        &self,
+        origin: Vec2,
+        angle_0: f32,
+        dirs: &[Vec2; SCAN_BEAMS],
+        max: f32,
+        best: &mut [Option<f32>; SCAN_BEAMS],
+    ) {
+        use std::f32::consts::{PI, TAU};
+        let increment = TAU / SCAN_BEAMS as f32;
+        let wrap = |a: f32| {
+            let w = (a + PI).rem_euclid(TAU) - PI;
+            if w.is_finite() { w } else { 0.0 }
+        };
+        for ((pose, cuboid), rect) in self.shapes.iter().zip(&self.rects) {
+            let to_center = rect.center - origin;
+            // Beams [first, first + count) (mod SCAN_BEAMS) may meet this box.
+            let (first, count) = if to_center.length() <= rect.half_extents().length() + 1e-3 {
+                (0, SCAN_BEAMS) // the origin is in or next to the box: every direction
+            } else {
+                let reference = to_center.y.atan2(to_center.x);
+                let (mut lo, mut hi) = (0.0f32, 0.0f32);
+                for c in rect.corners() {
+                    let v = c - origin;
+                    let d = wrap(v.y.atan2(v.x) - reference);
+                    lo = lo.min(d);
+                    hi = hi.max(d);
+                }
+                let start = (reference + lo - angle_0).rem_euclid(TAU) / increment;
+                let span = (hi - lo) / increment;
+                if !(start.is_finite() && span.is_finite()) {
+                    (0, SCAN_BEAMS)
+                } else {
+                    let first = (start.floor() as i64 - 2).rem_euclid(SCAN_BEAMS as i64) as usize;
+                    let count = (span.ceil() as usize + 5).min(SCAN_BEAMS);
+                    (first, count)
+                }
+            };
+            for k in 0..count {
+                let i = (first + k) % SCAN_BEAMS;
+                let ray = Ray::new(origin, dirs[i]);
+                let limit = best[i].unwrap_or(max);
+                if let Some(t) = cuboid.cast_ray(pose, &ray, limit, true) {
+                    best[i] = Some(best[i].map_or(t, |b| b.min(t)));
+                }
+            }
+        }
+    }
+
     /// Whether a footprint overlaps or touches any obstacle.
     pub fn collides(&self, body: &Rect) -> bool {
         self.clearance(body, 1.0) <= 0.0
@@ -208,15 +265,15 @@ impl World {
         self.tick += 1;
     }
 
-    /// The true distance along beam `i`, if anything is within range.
-    fn beam_truth(&self, i: usize) -> Option<f32> {
-        let pose = self.base.pose;
-        let (s, c) = pose.theta.sin_cos();
+    /// World direction of beam `i` given the sine and cosine of the robot's heading.
+    #[inline]
+    fn beam_direction(&self, i: usize, (s, c): (f32, f32)) -> Vec2 {
         let (lx, ly) = self.directions[i];
-        let dir = Vec2::new(c * lx - s * ly, s * lx + c * ly);
-        let origin = pose.position();
-        let max = self.scenario.lidar.range_max;
-        let mut best = self.map.cast_ray(origin, dir, max);
+        Vec2::new(c * lx - s * ly, s * lx + c * ly)
+    }
+
+    /// The nearest person along a ray, if nearer than `best` (or `max`).
+    fn people_along(&self, origin: Vec2, dir: Vec2, max: f32, mut best: Option<f32>) -> Option<f32> {
         for p in &self.people {
             if let Some(t) = p.cast_ray(origin, dir, best.unwrap_or(max)) {
                 best = Some(best.map_or(t, |b| b.min(t)));
@@ -225,16 +282,37 @@ impl World {
         best
     }
 
+    /// The true distance along beam `i`, if anything is within range.
+    fn beam_truth(&self, i: usize) -> Option<f32> {
+        let pose = self.base.pose;
+        let dir = self.beam_direction(i, pose.theta.sin_cos());
+        let origin = pose.position();
+        let max = self.scenario.lidar.range_max;
+        let walls = self.map.cast_ray(origin, dir, max);
+        self.people_along(origin, dir, max, walls)
+    }
+
     /// The reading of beam `i` at this tick, noise included (see `lidar` for conventions).
     pub fn beam(&self, i: usize) -> f32 {
         let n = self.noise.gaussian(Stream::Lidar, self.tick, i as u64);
         self.scenario.lidar.reading(self.beam_truth(i), n)
     }
 
-    /// The full 360-beam scan at this tick.
+    /// The full 360-beam scan at this tick: the same readings as [`World::beam`] beam by
+    /// beam, bit for bit, with the static map cast as one fan ([`StaticMap::cast_fan`]).
     pub fn scan(&self, out: &mut [f32; SCAN_BEAMS]) {
+        let pose = self.base.pose;
+        let sin_cos = pose.theta.sin_cos();
+        let origin = pose.position();
+        let max = self.scenario.lidar.range_max;
+        let dirs: [Vec2; SCAN_BEAMS] = std::array::from_fn(|i| self.beam_direction(i, sin_cos));
+        let mut walls = [None; SCAN_BEAMS];
+        let angle_0 = pose.theta + crate::lidar::beam_angle(0);
+        self.map.cast_fan(origin, angle_0, &dirs, max, &mut walls);
         for (i, r) in out.iter_mut().enumerate() {
-            *r = self.beam(i);
+            let truth = self.people_along(origin, dirs[i], max, walls[i]);
+            let n = self.noise.gaussian(Stream::Lidar, self.tick, i as u64);
+            *r = self.scenario.lidar.reading(truth, n);
         }
     }
 
@@ -262,6 +340,34 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scan_is_its_beams_bit_for_bit() {
+        // built-in scenarios (people walking) and random worlds (many boxes, rotated ones),
+        // driven along arcs so the robot sees boxes from every side, close up and far away
+        let mut scenarios: Vec<Scenario> = ["paper-case1", "paper-case2", "club-room", "hallway"]
+            .iter()
+            .map(|n| Scenario::load(n).unwrap())
+            .collect();
+        scenarios.extend((0..6).map(crate::random_world::generate));
+        let mut scan = [0.0; SCAN_BEAMS];
+        for (k, s) in scenarios.iter().enumerate() {
+            let mut world = World::new(s, k as u64);
+            let (l, r) = s.robot.wheel_speeds(0.3, 0.4 - 0.1 * k as f32);
+            for tick in 0..120 {
+                world.scan(&mut scan);
+                for (i, &b) in scan.iter().enumerate() {
+                    assert_eq!(
+                        b.to_bits(),
+                        world.beam(i).to_bits(),
+                        "{} tick {tick} beam {i}",
+                        s.name
+                    );
+                }
+                world.advance(WheelSpeeds { left: l, right: r });
+            }
+        }
+    }
 
     fn open_room() -> Scenario {
         Scenario::from_toml_str(

@@ -191,9 +191,7 @@ impl SimCore {
         out.angle_increment = ANGLE_INCREMENT;
         out.range_min = l.range_min;
         out.range_max = l.range_max;
-        for (i, r) in out.ranges.iter_mut().enumerate() {
-            *r = self.world.beam(i);
-        }
+        self.world.scan(&mut out.ranges);
     }
 
     pub fn fill_ticks(&self, out: &mut WheelTicks) {

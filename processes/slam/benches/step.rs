@@ -49,6 +49,27 @@ fn step(bencher: Bencher) {
     });
 }
 
+/// The part of a tick before the trajectory values can be sent (`Slam::step_near`: hits,
+/// the beams within the labels' reach, the values); the rest of the scan is finished
+/// untimed.
+#[divan::bench]
+fn step_near(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let slam = std::cell::RefCell::new(slam(&s));
+    let mut k = 0;
+    bencher
+        .with_inputs(|| {
+            slam.borrow_mut().finish_scan();
+            k = (k + 1) % ticks.len();
+            k
+        })
+        .bench_local_values(|k| {
+            let (scan, pose) = &ticks[k];
+            slam.borrow_mut()
+                .step_near(black_box(scan), black_box(*pose))
+        });
+}
+
 /// The trajectory values alone (the online labelling stage).
 #[divan::bench]
 fn evaluate(bencher: Bencher) {

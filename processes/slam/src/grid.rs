@@ -135,13 +135,19 @@ pub struct ScrollingGrid {
     params: GridParams,
     /// Log-odds, row-major, stride `GRID_W`, row 0 at the origin's y.
     cells: Box<[i8; GRID_CELLS]>,
-    /// The scan generation that last updated each cell (at most one update per scan).
-    stamp: Box<[u16; GRID_CELLS]>,
-    generation: u16,
+    /// One bit per cell: updated by the scan being integrated (at most one update per scan);
+    /// cleared at the start of each scan (8 KiB).
+    updated: Box<UpdatedBits>,
     /// World cell index (`floor(world / resolution)`) of local cell (0, 0).
     origin: (i64, i64),
     /// Beam unit vectors in the robot frame.
     directions: [(f32, f32); SCAN_BEAMS],
+    /// Free-space traversals [`ScrollingGrid::integrate_scan_near`] paused at its radius, for
+    /// [`ScrollingGrid::finish_scan`]: the first `pending` entries.
+    paused: Box<[Dda; SCAN_BEAMS]>,
+    pending: usize,
+    /// The free update of the scan being integrated.
+    free_update: FreeUpdate,
 }
 
 impl std::fmt::Debug for ScrollingGrid {
@@ -173,10 +179,16 @@ impl ScrollingGrid {
         let mut g = Self {
             params,
             cells: boxed_array(0),
-            stamp: boxed_array(0),
-            generation: 0,
+            updated: Box::new(UpdatedBits([0; UPDATED_WORDS])),
             origin: (0, 0),
             directions: beam_directions(),
+            paused: Box::new([Dda::EMPTY; SCAN_BEAMS]),
+            pending: 0,
+            free_update: FreeUpdate {
+                miss: 0,
+                min: 0,
+                max: 0,
+            },
         };
         g.origin = g.centred_origin(x, y);
         g
@@ -259,6 +271,7 @@ impl ScrollingGrid {
 
     /// Forgets everything and centres on `(x, y)`.
     pub fn reset(&mut self, x: f32, y: f32) {
+        self.pending = 0;
         self.cells.fill(0);
         self.origin = self.centred_origin(x, y);
     }
@@ -344,11 +357,7 @@ impl ScrollingGrid {
     }
 
     fn next_generation(&mut self) {
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.fill(0);
-            self.generation = 1;
-        }
+        self.updated.0.fill(0);
     }
 
     /// Integrates one 360-beam scan taken at `pose` (world frame): re-centres if needed
@@ -357,6 +366,28 @@ impl ScrollingGrid {
     /// A pose with a non-finite component is ignored (nothing is updated). Never panics and
     /// never allocates, whatever the ranges hold.
     pub fn integrate_scan(&mut self, scan: &[f32; SCAN_BEAMS], pose: Pose2, lidar: &LidarParams) {
+        self.integrate_scan_near(scan, pose, lidar, f32::INFINITY);
+        self.finish_scan();
+    }
+
+    /// The first part of [`ScrollingGrid::integrate_scan`]: every hit, and the free cells of
+    /// every beam up to `radius_m` from `pose`; the rest of each beam is kept for
+    /// [`ScrollingGrid::finish_scan`]. In between, every cell with a point within
+    /// `radius_m - 2` cells of the robot holds its final value (a beam enters a cell at most
+    /// a cell's diagonal farther than any point of it), so the trajectory values can be read
+    /// and sent before the far cells are done. Both parts together update exactly the cells
+    /// `integrate_scan` does, once each (the order of free updates does not matter: each cell
+    /// is updated at most once per scan, and every hit comes first).
+    ///
+    /// A scan still pending is finished first. A non-finite pose is ignored.
+    pub fn integrate_scan_near(
+        &mut self,
+        scan: &[f32; SCAN_BEAMS],
+        pose: Pose2,
+        lidar: &LidarParams,
+        radius_m: f32,
+    ) {
+        self.finish_scan();
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
             return;
         }
@@ -365,6 +396,11 @@ impl ScrollingGrid {
         let (sx, sy) = self.local_coords(pose.x, pose.y);
         let (s, c) = pose.theta.sin_cos();
         let inv_res = 1.0 / self.params.resolution_m;
+        let radius_cells = if radius_m.is_nan() {
+            f32::INFINITY
+        } else {
+            radius_m * inv_res
+        };
         let free_len = self.params.no_return_free_m.min(lidar.range_max).max(0.0);
         let LogOdds {
             hit,
@@ -372,46 +408,69 @@ impl ScrollingGrid {
             min,
             max,
         } = self.params.log_odds;
-        let generation = self.generation;
+        let classify = |r: f32| {
+            if r.is_nan() || r < lidar.range_min {
+                None // NaN, negative, -inf, below minimum: not a measurement
+            } else if r >= lidar.range_max {
+                Some((free_len, false)) // no return (+inf) or beyond range
+            } else {
+                Some((r, true))
+            }
+        };
 
         // Pass 1: hits. Pass 2: the free cells in front of hits and along no-returns, skipping
         // every cell already updated in this scan (so a hit wins).
-        for pass in 0..2 {
-            for (i, &r) in scan.iter().enumerate() {
-                let (length, is_hit) = if r.is_nan() || r < lidar.range_min {
-                    continue; // NaN, negative, -inf, below minimum: not a measurement
-                } else if r >= lidar.range_max {
-                    (free_len, false) // no return (+inf) or beyond range
-                } else {
-                    (r, true)
-                };
-                if pass == 0 && !is_hit {
-                    continue;
-                }
-                let (lx, ly) = self.directions[i];
-                let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
-                let ex = sx + dx * length * inv_res;
-                let ey = sy + dy * length * inv_res;
-                if pass == 0 {
-                    let (ix, iy) = (floor_i32(ex), floor_i32(ey));
-                    if let Some(k) = local_index(ix, iy)
-                        && self.stamp[k] != generation
-                    {
-                        self.stamp[k] = generation;
-                        self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
-                    }
-                } else {
-                    let cells = &mut self.cells;
-                    let stamp = &mut self.stamp;
-                    trace(sx, sy, ex, ey, !is_hit, |k| {
-                        if stamp[k] != generation {
-                            stamp[k] = generation;
-                            cells[k] = cells[k].saturating_sub(miss).clamp(min, max);
-                        }
-                    });
-                }
+        for (i, &r) in scan.iter().enumerate() {
+            let Some((length, true)) = classify(r) else {
+                continue;
+            };
+            let (lx, ly) = self.directions[i];
+            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
+            let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
+            if let Some(k) = local_index(floor_i32(ex), floor_i32(ey))
+                && self.updated.first_time(k)
+            {
+                self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
             }
         }
+        let free = FreeUpdate {
+            miss,
+            min,
+            max,
+        };
+        for (i, &r) in scan.iter().enumerate() {
+            let Some((length, is_hit)) = classify(r) else {
+                continue;
+            };
+            let (lx, ly) = self.directions[i];
+            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
+            let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
+            let mut dda = Dda::new(sx, sy, ex, ey, !is_hit);
+            // the traversal's parameter runs over [0, 1] along the beam's `length * inv_res` cells
+            let t_stop = radius_cells / (length * inv_res);
+            if !dda.run(t_stop, |k| free.apply(&mut self.cells, &mut self.updated, k)) {
+                self.paused[self.pending] = dda;
+                self.pending += 1;
+            }
+        }
+        self.free_update = free;
+    }
+
+    /// The second part of [`ScrollingGrid::integrate_scan_near`]: the free cells beyond its
+    /// radius. Does nothing when nothing is pending. Never allocates.
+    pub fn finish_scan(&mut self) {
+        let free = self.free_update;
+        for dda in &mut self.paused[..self.pending] {
+            dda.run(f32::INFINITY, |k| {
+                free.apply(&mut self.cells, &mut self.updated, k);
+            });
+        }
+        self.pending = 0;
+    }
+
+    /// Whether part of the last scan is still to be integrated ([`ScrollingGrid::finish_scan`]).
+    pub fn scan_pending(&self) -> bool {
+        self.pending > 0
     }
 
     /// Exports geometry and cells into a (loaned, shared-memory) sample, in place. The header
@@ -427,62 +486,185 @@ impl ScrollingGrid {
 /// Index of local cell `(ix, iy)` into the cell array, `None` outside.
 #[inline]
 pub(crate) fn local_index(ix: i32, iy: i32) -> Option<usize> {
-    (ix >= 0 && iy >= 0 && (ix as usize) < W && (iy as usize) < H)
-        .then(|| iy as usize * W + ix as usize)
+    // one unsigned comparison per axis: a negative index wraps to a huge one
+    ((ix as u32 as usize) < W && (iy as u32 as usize) < H).then(|| iy as usize * W + ix as usize)
 }
 
-/// Visits the cells of the segment `(sx, sy) -> (ex, ey)` (grid-local cell units) in order,
-/// from the start cell up to the end cell (included only if `include_end`), stopping at the
-/// grid's edge (the grid is convex, so a ray that left it never comes back).
-fn trace(sx: f32, sy: f32, ex: f32, ey: f32, include_end: bool, mut visit: impl FnMut(usize)) {
-    let (mut cx, mut cy) = (floor_i32(sx), floor_i32(sy));
-    let (tx, ty) = (floor_i32(ex), floor_i32(ey));
-    let (dx, dy) = (ex - sx, ey - sy);
-    let step_x = if tx >= cx { 1 } else { -1 };
-    let step_y = if ty >= cy { 1 } else { -1 };
-    let mut rem_x = tx.abs_diff(cx);
-    let mut rem_y = ty.abs_diff(cy);
-    let t_delta_x = if dx != 0.0 {
-        1.0 / dx.abs()
-    } else {
-        f32::INFINITY
-    };
-    let t_delta_y = if dy != 0.0 {
-        1.0 / dy.abs()
-    } else {
-        f32::INFINITY
-    };
-    let mut t_max_x = if dx > 0.0 {
-        (cx as f32 + 1.0 - sx) * t_delta_x
-    } else if dx < 0.0 {
-        (sx - cx as f32) * t_delta_x
-    } else {
-        f32::INFINITY
-    };
-    let mut t_max_y = if dy > 0.0 {
-        (cy as f32 + 1.0 - sy) * t_delta_y
-    } else if dy < 0.0 {
-        (sy - cy as f32) * t_delta_y
-    } else {
-        f32::INFINITY
-    };
-    while rem_x + rem_y > 0 {
-        let Some(k) = local_index(cx, cy) else {
-            return;
-        };
-        visit(k);
-        if rem_x > 0 && (rem_y == 0 || t_max_x < t_max_y) {
-            cx += step_x;
-            t_max_x += t_delta_x;
-            rem_x -= 1;
-        } else {
-            cy += step_y;
-            t_max_y += t_delta_y;
-            rem_y -= 1;
+const UPDATED_WORDS: usize = GRID_CELLS / 64;
+
+/// One bit per cell.
+struct UpdatedBits([u64; UPDATED_WORDS]);
+
+impl Clone for UpdatedBits {
+    fn clone(&self) -> Self {
+        Self(self.0)
+    }
+}
+
+impl UpdatedBits {
+    /// Marks cell `k`; whether it was unmarked.
+    #[inline]
+    fn first_time(&mut self, k: usize) -> bool {
+        let (word, bit) = (&mut self.0[k >> 6], 1u64 << (k & 63));
+        let first = *word & bit == 0;
+        *word |= bit;
+        first
+    }
+}
+
+/// A pass-through update of one scan: subtract `miss` once per cell (the update bits say
+/// whether this scan already updated the cell).
+#[derive(Debug, Clone, Copy)]
+struct FreeUpdate {
+    miss: i8,
+    min: i8,
+    max: i8,
+}
+
+impl FreeUpdate {
+    #[inline]
+    fn apply(&self, cells: &mut [i8; GRID_CELLS], updated: &mut UpdatedBits, k: usize) {
+        if updated.first_time(k) {
+            cells[k] = cells[k].saturating_sub(self.miss).clamp(self.min, self.max);
         }
     }
-    if include_end && let Some(k) = local_index(cx, cy) {
-        visit(k);
+}
+
+/// An Amanatides-Woo traversal of the cells of the segment `(sx, sy) -> (ex, ey)`
+/// (grid-local cell units), in order, from the start cell up to the end cell (included only
+/// if `include_end`), stopping at the grid's edge (the grid is convex, so a ray that left it
+/// never comes back). It can pause and resume ([`Dda::run`]) without changing the cells it
+/// visits.
+#[derive(Debug, Clone, Copy)]
+struct Dda {
+    cx: i32,
+    cy: i32,
+    step_x: i32,
+    step_y: i32,
+    rem_x: u32,
+    rem_y: u32,
+    t_delta_x: f32,
+    t_delta_y: f32,
+    t_max_x: f32,
+    t_max_y: f32,
+    include_end: bool,
+    /// The current cell is still to be visited.
+    at_new_cell: bool,
+}
+
+impl Dda {
+    const EMPTY: Dda = Dda {
+        cx: 0,
+        cy: 0,
+        step_x: 1,
+        step_y: 1,
+        rem_x: 0,
+        rem_y: 0,
+        t_delta_x: f32::INFINITY,
+        t_delta_y: f32::INFINITY,
+        t_max_x: f32::INFINITY,
+        t_max_y: f32::INFINITY,
+        include_end: false,
+        at_new_cell: false,
+    };
+
+    fn new(sx: f32, sy: f32, ex: f32, ey: f32, include_end: bool) -> Self {
+        let (cx, cy) = (floor_i32(sx), floor_i32(sy));
+        let (tx, ty) = (floor_i32(ex), floor_i32(ey));
+        let (dx, dy) = (ex - sx, ey - sy);
+        let t_delta_x = if dx != 0.0 {
+            1.0 / dx.abs()
+        } else {
+            f32::INFINITY
+        };
+        let t_delta_y = if dy != 0.0 {
+            1.0 / dy.abs()
+        } else {
+            f32::INFINITY
+        };
+        let t_max_x = if dx > 0.0 {
+            (cx as f32 + 1.0 - sx) * t_delta_x
+        } else if dx < 0.0 {
+            (sx - cx as f32) * t_delta_x
+        } else {
+            f32::INFINITY
+        };
+        let t_max_y = if dy > 0.0 {
+            (cy as f32 + 1.0 - sy) * t_delta_y
+        } else if dy < 0.0 {
+            (sy - cy as f32) * t_delta_y
+        } else {
+            f32::INFINITY
+        };
+        Self {
+            cx,
+            cy,
+            step_x: if tx >= cx { 1 } else { -1 },
+            step_y: if ty >= cy { 1 } else { -1 },
+            rem_x: tx.abs_diff(cx),
+            rem_y: ty.abs_diff(cy),
+            t_delta_x,
+            t_delta_y,
+            t_max_x,
+            t_max_y,
+            include_end,
+            at_new_cell: true,
+        }
+    }
+
+    /// Visits cells until the traversal ends (returns `true`) or the next cell would be
+    /// entered beyond parameter `t_stop` (returns `false`; a later call resumes there). The
+    /// parameter runs from 0 at the start to 1 at the end point.
+    #[inline]
+    fn run(&mut self, t_stop: f32, visit: impl FnMut(usize)) -> bool {
+        // on a copy, so that the compiler keeps the state in registers instead of storing it
+        // back into the paused array at every cell
+        let mut d = *self;
+        let finished = d.run_local(t_stop, visit);
+        *self = d;
+        finished
+    }
+
+    #[inline(always)]
+    fn run_local(&mut self, t_stop: f32, mut visit: impl FnMut(usize)) -> bool {
+        loop {
+            if self.rem_x + self.rem_y == 0 {
+                if self.include_end
+                    && self.at_new_cell
+                    && let Some(k) = local_index(self.cx, self.cy)
+                {
+                    visit(k);
+                }
+                self.at_new_cell = false;
+                return true;
+            }
+            let Some(k) = local_index(self.cx, self.cy) else {
+                self.rem_x = 0;
+                self.rem_y = 0;
+                self.at_new_cell = false;
+                return true;
+            };
+            if self.at_new_cell {
+                visit(k);
+                self.at_new_cell = false;
+            }
+            if self.rem_x > 0 && (self.rem_y == 0 || self.t_max_x < self.t_max_y) {
+                if self.t_max_x > t_stop {
+                    return false;
+                }
+                self.cx += self.step_x;
+                self.t_max_x += self.t_delta_x;
+                self.rem_x -= 1;
+            } else {
+                if self.t_max_y > t_stop {
+                    return false;
+                }
+                self.cy += self.step_y;
+                self.t_max_y += self.t_delta_y;
+                self.rem_y -= 1;
+            }
+            self.at_new_cell = true;
+        }
     }
 }
 

@@ -23,7 +23,11 @@
 //! **Online** ([`TrajectoryLabels::evaluate`], every tick): each point is placed at the pose
 //! estimate and looked up in the grid; the occupancy value of an (action, label) pair is the
 //! largest occupancy probability among its cells. Unknown cells (value 0) and cells outside
-//! the grid count as [`DEFAULT_UNKNOWN_PRIOR`] = 0.3, see [`OccupancyLut`].
+//! the grid count as [`DEFAULT_UNKNOWN_PRIOR`] = 0.3, see [`OccupancyLut`]. The five
+//! trajectories overlap near the robot, so the online stage visits each distinct lattice point
+//! once (about 2,500 of the 9,000 labelled ones) and folds its cell into all ten (action,
+//! label) maxima at once, and it takes the maximum of the cell values, not of probabilities
+//! (the table is non-decreasing, so that is the same), looking the table up ten times a tick.
 //!
 //! ```
 //! use floe_slam::labels::{Label, TrajectoryLabels, LabelParams};
@@ -145,6 +149,11 @@ pub struct TrajectoryLabels {
     points: Vec<[f32; 2]>,
     /// `[start, end)` into `points` per action and label.
     ranges: [[(usize, usize); 2]; N_ACTIONS],
+    /// Every distinct point once (the online stage reads these)...
+    distinct: Vec<[f32; 2]>,
+    /// ... and, per distinct point, `0xFF` in lane [`group`]`(action, label)` of each group it
+    /// belongs to, `0` elsewhere (16 lanes: one SIMD register).
+    membership: Vec<[u8; GROUP_LANES]>,
     lattice_step_m: f32,
     support_radius_m: f32,
 }
@@ -204,10 +213,13 @@ impl TrajectoryLabels {
             *range = [(start, mid), (mid, points.len())];
         }
         points.shrink_to_fit();
+        let (distinct, membership) = distinct_points(&points, &ranges, step);
         Self {
             trajectories,
             points,
             ranges,
+            distinct,
+            membership,
             lattice_step_m: step,
             support_radius_m: support_radius,
         }
@@ -243,6 +255,15 @@ impl TrajectoryLabels {
         self.lattice_step_m
     }
 
+    /// The largest distance of a labelled point from the robot, metres: the online stage reads
+    /// no cell farther away than this plus a cell's diagonal.
+    pub fn reach_m(&self) -> f32 {
+        self.distinct
+            .iter()
+            .map(|p| p[0].hypot(p[1]))
+            .fold(0.0, f32::max)
+    }
+
     /// Outer radius of the Support band around each sample point, metres.
     pub fn support_radius_m(&self) -> f32 {
         self.support_radius_m
@@ -266,25 +287,84 @@ impl TrajectoryLabels {
         let (s, c) = pose.theta.sin_cos();
         let (s, c) = (s * inv, c * inv);
         let cells = grid.cells();
-        let unknown = lut.unknown();
+        // Cell values biased by 128 so that unsigned byte maxima order them as `i8` does and
+        // 0 is below every value (a lane no point touched). A point outside the grid counts
+        // as unknown, cell value 0.
+        let mut lanes = [0u8; GROUP_LANES];
+        for (p, member) in self.distinct.iter().zip(&self.membership) {
+            let lx = ox + c * p[0] - s * p[1];
+            let ly = oy + s * p[0] + c * p[1];
+            let v = match local_index(floor_i32(lx), floor_i32(ly)) {
+                Some(k) => cells[k],
+                None => 0,
+            };
+            let biased = (v as u8) ^ 0x80;
+            for (lane, &m) in lanes.iter_mut().zip(member) {
+                *lane = (*lane).max(biased & m);
+            }
+        }
         let mut out = [[0.0f32; N_ACTIONS]; 2];
         for (a, range) in self.ranges.iter().enumerate() {
             for (label, &(b, e)) in range.iter().enumerate() {
-                let mut m = 0.0f32;
-                for p in &self.points[b..e] {
-                    let lx = ox + c * p[0] - s * p[1];
-                    let ly = oy + s * p[0] + c * p[1];
-                    let v = match local_index(floor_i32(lx), floor_i32(ly)) {
-                        Some(k) => lut.get(cells[k]),
-                        None => unknown,
-                    };
-                    m = m.max(v);
-                }
-                out[label][a] = m.clamp(0.0, 1.0);
+                // the table is non-decreasing: the largest probability is the table's value at
+                // the largest cell value
+                let top = (lanes[group(a, label)] ^ 0x80) as i8;
+                out[label][a] = if b == e {
+                    0.0
+                } else {
+                    lut.get(top).clamp(0.0, 1.0)
+                };
             }
         }
         (out[0], out[1])
     }
+}
+
+/// Lanes of a membership mask: the ten (action, label) groups, padded to 16 bytes.
+const GROUP_LANES: usize = 16;
+const _: () = assert!(2 * N_ACTIONS <= GROUP_LANES);
+
+/// Lane of (action, label) in a membership mask.
+#[inline]
+fn group(action: usize, label: usize) -> usize {
+    label * N_ACTIONS + action
+}
+
+/// The distinct points of all groups (all lie on one lattice of step `step`, so equal points
+/// are equal lattice indices) and the groups each belongs to.
+fn distinct_points(
+    points: &[[f32; 2]],
+    ranges: &[[(usize, usize); 2]; N_ACTIONS],
+    step: f32,
+) -> (Vec<[f32; 2]>, Vec<[u8; GROUP_LANES]>) {
+    let mut keyed: Vec<((i64, i64), usize)> = Vec::with_capacity(points.len());
+    for (a, range) in ranges.iter().enumerate() {
+        for (label, &(b, e)) in range.iter().enumerate() {
+            for p in &points[b..e] {
+                let key = (
+                    (p[0] / step).round() as i64,
+                    (p[1] / step).round() as i64,
+                );
+                keyed.push((key, group(a, label)));
+            }
+        }
+    }
+    // row-major order keeps neighbouring points together (cache-friendly grid reads)
+    keyed.sort_unstable_by_key(|&((i, j), g)| (j, i, g));
+    let mut distinct: Vec<[f32; 2]> = Vec::new();
+    let mut membership: Vec<[u8; GROUP_LANES]> = Vec::new();
+    let mut last = None;
+    for (key, g) in keyed {
+        if last != Some(key) {
+            last = Some(key);
+            distinct.push([key.0 as f32 * step, key.1 as f32 * step]);
+            membership.push([0; GROUP_LANES]);
+        }
+        if let Some(m) = membership.last_mut() {
+            m[g] = 0xFF;
+        }
+    }
+    (distinct, membership)
 }
 
 #[cfg(test)]
@@ -317,6 +397,77 @@ mod tests {
 
     fn near(a: f32, b: f32) -> bool {
         (a - b).abs() < 0.01
+    }
+
+    /// The per-point definition, point by point and probability by probability.
+    fn evaluate_per_point(
+        l: &TrajectoryLabels,
+        g: &ScrollingGrid,
+        lut: &OccupancyLut,
+        pose: Pose2,
+    ) -> ([f32; N_ACTIONS], [f32; N_ACTIONS]) {
+        let mut out = [[0.0f32; N_ACTIONS]; 2];
+        for a in 0..N_ACTIONS {
+            for (k, label) in [Label::Priority, Label::Support].into_iter().enumerate() {
+                let mut m = 0.0f32;
+                for p in l.points(a, label) {
+                    let (lx, ly) = g.local_coords(pose.x, pose.y);
+                    let (sn, cs) = pose.theta.sin_cos();
+                    let inv = 1.0 / g.resolution_m();
+                    let x = lx + cs * inv * p[0] - sn * inv * p[1];
+                    let y = ly + sn * inv * p[0] + cs * inv * p[1];
+                    let v = match local_index(floor_i32(x), floor_i32(y)) {
+                        Some(i) => lut.get(g.cells()[i]),
+                        None => lut.unknown(),
+                    };
+                    m = m.max(v);
+                }
+                out[k][a] = m.clamp(0.0, 1.0);
+            }
+        }
+        (out[0], out[1])
+    }
+
+    #[test]
+    fn evaluate_equals_the_per_point_maximum() {
+        let l = labels();
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for prior in [DEFAULT_UNKNOWN_PRIOR, 0.0, 0.7, f32::NAN] {
+            let lut = OccupancyLut::new(prior);
+            let mut g = ScrollingGrid::new(GridParams::default(), 0.0, 0.0);
+            for iy in 0..g.height() {
+                for ix in 0..g.width() {
+                    // mostly seen free, some unknown, a few obstacles of any strength
+                    let r = next() % 100;
+                    *g.cell_mut(ix, iy).unwrap() = match r {
+                        0..=79 => DEFAULT_L_MIN + (next() % 30) as i8,
+                        80..=94 => 0,
+                        _ => (next() % 100) as i8 - 40,
+                    };
+                }
+            }
+            for k in 0..40 {
+                let f = |v: u64| (v % 10_000) as f32 / 10_000.0;
+                // some poses near the edge, where points fall outside the grid
+                let reach = if k % 4 == 0 { 6.3 } else { 4.0 };
+                let pose = Pose2::new(
+                    (f(next()) - 0.5) * 2.0 * reach,
+                    (f(next()) - 0.5) * 2.0 * reach,
+                    (f(next()) - 0.5) * 7.0,
+                );
+                assert_eq!(
+                    l.evaluate(&g, &lut, pose),
+                    evaluate_per_point(&l, &g, &lut, pose),
+                    "prior {prior}, pose {pose:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -254,6 +254,8 @@ pub struct Slam {
     lut: OccupancyLut,
     pose: Pose2,
     steps: u64,
+    /// How far [`Slam::step_near`] traces beams: the labels' reach plus two cells.
+    near_radius_m: f32,
 }
 
 impl Slam {
@@ -277,9 +279,11 @@ impl Slam {
             });
         }
         let start = Pose2::new(start.x, start.y, wrap_angle(start.theta));
+        let labels = TrajectoryLabels::new(&robot, &config.label_params());
         Ok(Self {
             grid: ScrollingGrid::new(config.grid_params(), start.x, start.y),
-            labels: TrajectoryLabels::new(&robot, &config.label_params()),
+            near_radius_m: labels.reach_m() + 2.0 * config.resolution_m,
+            labels,
             lut: OccupancyLut::new(config.unknown_prior),
             config,
             lidar,
@@ -295,6 +299,18 @@ impl Slam {
     /// Every range value is acceptable (see [`grid`] for what is skipped); a rejected pose
     /// estimate leaves the grid alone (see [`SlamOutput::mapped`]). Allocates nothing.
     pub fn step(&mut self, scan: &[f32; SCAN_BEAMS], pose_estimate: Pose2) -> SlamOutput {
+        let out = self.step_near(scan, pose_estimate);
+        self.finish_scan();
+        out
+    }
+
+    /// [`Slam::step`] with the trajectory values first: integrates the hits and the part of
+    /// every beam within the labels' reach (plus two cells), evaluates the trajectories (the
+    /// same values `step` gives: they read only cells that are final by then) and leaves the
+    /// rest of the scan for [`Slam::finish_scan`], so that a process can send the values on
+    /// before the far cells are done. Call `finish_scan` before reading the grid; the next
+    /// step finishes a pending scan itself. Allocates nothing.
+    pub fn step_near(&mut self, scan: &[f32; SCAN_BEAMS], pose_estimate: Pose2) -> SlamOutput {
         self.steps += 1;
         let mapped = pose_is_valid(pose_estimate);
         if mapped {
@@ -303,12 +319,18 @@ impl Slam {
                 pose_estimate.y,
                 wrap_angle(pose_estimate.theta),
             );
-            self.grid.integrate_scan(scan, self.pose, &self.lidar);
+            self.grid
+                .integrate_scan_near(scan, self.pose, &self.lidar, self.near_radius_m);
         }
         SlamOutput {
             mapped,
             ..self.evaluate()
         }
+    }
+
+    /// The rest of the scan [`Slam::step_near`] left: the free cells beyond the labels' reach.
+    pub fn finish_scan(&mut self) {
+        self.grid.finish_scan();
     }
 
     /// The trajectory values at the current pose, without a new scan.
@@ -324,6 +346,7 @@ impl Slam {
 
     /// Exports the grid into a `OccupancyGrid` sample in place (geometry and cells; the header
     /// is the caller's to stamp). Allocates nothing.
+    /// After [`Slam::step_near`], call [`Slam::finish_scan`] first.
     pub fn write_grid(&self, out: &mut OccupancyGrid) {
         self.grid.write_into(out);
     }
@@ -338,6 +361,9 @@ impl Slam {
         self.steps = 0;
     }
 
+    ///
+    /// Between [`Slam::step_near`] and [`Slam::finish_scan`] the cells beyond the labels'
+    /// reach are not final.
     pub fn grid(&self) -> &ScrollingGrid {
         &self.grid
     }
@@ -398,6 +424,36 @@ noise_std = 0.0
 
     fn slam_for(s: &Scenario) -> Slam {
         Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap()
+    }
+
+    #[test]
+    fn values_first_then_the_far_cells_equals_one_whole_step() {
+        // a drive through paper-case1 with people: scrolling, near obstacles, no-returns
+        let s = Scenario::load("paper-case1").unwrap();
+        let mut world = World::new(&s, 7);
+        let (l, r) = s.robot.wheel_speeds(0.15, 0.2);
+        let (mut whole, mut split) = (slam_for(&s), slam_for(&s));
+        whole.near_radius_m = f32::INFINITY; // every beam whole before the values are read
+        assert!(split.near_radius_m < 1.5, "{}", split.near_radius_m);
+        let mut scan = [0.0; SCAN_BEAMS];
+        for tick in 0..300 {
+            world.scan(&mut scan);
+            if tick % 7 == 0 {
+                scan[tick % SCAN_BEAMS] = f32::NAN; // a skipped beam
+            }
+            let a = whole.step(&scan, world.pose());
+            let b = split.step_near(&scan, world.pose());
+            assert_eq!(a, b, "tick {tick}: values before the far cells");
+            if tick % 3 == 0 {
+                split.finish_scan(); // otherwise the next step finishes it
+                assert!(!split.grid().scan_pending());
+                assert_eq!(whole.grid().cells(), split.grid().cells(), "tick {tick}");
+            }
+            world.advance(sim::robot::WheelSpeeds { left: l, right: r });
+        }
+        split.finish_scan();
+        assert_eq!(whole.grid().cells(), split.grid().cells());
+        assert_eq!(whole.grid().origin_cell(), split.grid().origin_cell());
     }
 
     #[test]

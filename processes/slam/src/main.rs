@@ -4,6 +4,8 @@
 //! `trajectory_occupancy` (the five Priority and Support values) and `grid` (64 KiB,
 //! written in place into the loaned sample). It steps once per odometry sample, with the
 //! scan of the same tick (matched by origin stamp), and starts a fresh map each episode.
+//! Each step sends the trajectory values as soon as the cells they read are final
+//! (`Slam::step_near`), then finishes the scan's far cells and sends the grid.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -116,8 +118,11 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 stats.set_missed(scans.missed() + odoms.missed() + episodes.missed());
             }
             stats.tick();
-            let out = slam.step(&scan, pose);
+            // The trajectory values first: the policy (and the rest of the tick) goes on while
+            // this process finishes the far cells and sends the grid (2 cores, 4 processes).
+            let out = slam.step_near(&scan, pose);
             let caused = Header::caused_by(monotonic_ns(), &odom.header);
+            // the pose first: the policy wakes on the values and reads the pose of the tick
             pose_out
                 .publish_with(|p| {
                     p.header = caused;
@@ -134,6 +139,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                     out.write_into(o);
                 })
                 .map_err(ipc)?;
+            slam.finish_scan();
             if steps % args.grid_every == 0 {
                 grid_out
                     .publish_with(|g| {

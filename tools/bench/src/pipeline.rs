@@ -14,9 +14,9 @@ use shared_types::runtime::Shutdown;
 
 use crate::procs::{self, Proc, TempDir};
 
-/// The scenario and policy every pipeline run uses.
+/// The scenario and policy every pipeline run uses: `floe up`'s defaults (the shipped DQN).
 pub const SCENARIO: &str = "paper-case1";
-pub const POLICY: &str = "dwa";
+pub const POLICY: &str = "dqn";
 
 /// IPC hops from a scan to the wheel command it causes:
 /// sim -(wheel_ticks)-> drive -(odom)-> slam -(trajectory_occupancy)-> policy
