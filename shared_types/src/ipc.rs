@@ -1091,6 +1091,9 @@ impl<T: TopicSample> fmt::Debug for Sample<T> {
     }
 }
 
+/// The shortest timeout [`Listener::timed_wait`] hands to iceoryx2 (see there).
+pub const MIN_TIMED_WAIT: Duration = Duration::from_micros(1);
+
 /// Wakes up when something is published on a topic. Waiting allocates nothing.
 pub struct Listener {
     path: ServicePath,
@@ -1112,8 +1115,14 @@ impl Listener {
     }
 
     /// Waits at most `timeout` for a publish; returns the number of notifications collected
-    /// (0: timed out).
+    /// (0: timed out). A timeout under a microsecond only collects what is pending.
     pub fn timed_wait(&self, timeout: Duration) -> Result<u64, IpcError> {
+        if timeout < MIN_TIMED_WAIT {
+            // iceoryx2 0.10 turns the timeout into a socket timeout in whole microseconds, and
+            // a socket timeout of zero means "block until something arrives": a realtime loop
+            // whose deadline was 0.4 us away slept forever.
+            return self.try_wait();
+        }
         self.map(self.listener.timed_wait(|_| (), timeout))
     }
 

@@ -62,6 +62,7 @@ fn bare_rays_24(bencher: Bencher) {
     });
 }
 
+/// floe-sim's scan: the static map as one fan cast, people, noise.
 #[divan::bench]
 fn scan_360(bencher: Bencher) {
     let s = Scenario::load("paper-case1").unwrap();
@@ -74,6 +75,7 @@ fn scan_360(bencher: Bencher) {
     world.reset(2);
 }
 
+/// The static map alone, one BVH walk per ray.
 #[divan::bench]
 fn bare_rays_360(bencher: Bencher) {
     let s = Scenario::load("paper-case1").unwrap();

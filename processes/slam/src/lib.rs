@@ -12,6 +12,12 @@
 //! [`Slam::new`], [`Slam::step`], [`Slam::write_grid`] and [`SlamOutput::write_into`]
 //! allocate nothing.
 //!
+//! A process in a hurry splits the tick: [`Slam::step_near`] gives the trajectory values as
+//! soon as the cells they read are final (the hits and the beams within the labels' reach,
+//! about half the ray tracing), [`Slam::finish_scan`] does the rest of the beams afterwards,
+//! while the policy, the drive and the sim go on on the other core. The values, and the grid
+//! after `finish_scan`, are the same as `step`'s, bit for bit.
+//!
 //! ```
 //! use floe_slam::{Slam, SlamConfig};
 //! use shared_types::{OccupancyGrid, TrajectoryOccupancy};

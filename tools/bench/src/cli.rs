@@ -73,6 +73,8 @@ pub struct Budget {
     pub warmup: u32,
     /// Lockstep episodes per run (the first one is not timed).
     pub lockstep_episodes: u32,
+    /// Lockstep runs per mode, event and poll interleaved; the median run is reported.
+    pub lockstep_runs: u32,
     /// Simulated seconds of each realtime run.
     pub realtime_sim_s: f64,
     /// Realtime speed factor.
@@ -97,6 +99,7 @@ impl Budget {
                 passes: 1,
                 warmup: 200,
                 lockstep_episodes: 3,
+                lockstep_runs: 1,
                 realtime_sim_s: 20.0,
                 realtime_speed: 20.0,
                 sim_steps: 40_000,
@@ -111,6 +114,7 @@ impl Budget {
                 passes: 5,
                 warmup: 300,
                 lockstep_episodes: 12,
+                lockstep_runs: 5,
                 realtime_sim_s: 150.0,
                 realtime_speed: 20.0,
                 sim_steps: 300_000,

@@ -415,8 +415,13 @@ impl<T: Pod> Endpoint for RawEnd<T> {
                 return interrupted(stop);
             }
             match &self.listener {
-                Some(l) => match l.timed_wait(|_| (), (until - now).min(Duration::from_millis(50)))
-                {
+                // at least a microsecond: iceoryx2 0.10 blocks for good on a zero socket timeout
+                Some(l) => match l.timed_wait(
+                    |_| (),
+                    (until - now)
+                        .min(Duration::from_millis(50))
+                        .max(shared_types::ipc::MIN_TIMED_WAIT),
+                ) {
                     Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(format!("wait: {e}")),
                 },

@@ -178,18 +178,28 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         };
         let hop_event = hop(Mode::Event)?;
         let hop_poll = hop(Mode::Poll)?;
-        let mut lock = Vec::new();
-        for busy in [false, true] {
-            check(stop)?;
-            let name = if busy { "poll" } else { "event" };
-            let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, &tmp, stop)
-                .map_err(|e| format!("pipeline lockstep ({name}): {e}"))?;
-            eprintln!(
-                "floe bench: pipeline lockstep {name}: {:.0} ticks/s ({} ticks in {:.2} s)",
-                l.ticks_per_s, l.timed_ticks, l.timed_s
-            );
-            lock.push(l);
+        // Several runs per mode, event and poll interleaved so that a burst of load from
+        // other users of the machine does not fall on one mode only; the median is reported.
+        let mut runs: [Vec<pipeline::Lockstep>; 2] = [Vec::new(), Vec::new()];
+        for k in 0..budget.lockstep_runs {
+            for busy in [false, true] {
+                check(stop)?;
+                let name = if busy { "poll" } else { "event" };
+                let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, &tmp, stop)
+                    .map_err(|e| format!("pipeline lockstep ({name}): {e}"))?;
+                eprintln!(
+                    "floe bench: pipeline lockstep {name} run {}/{}: {:.0} ticks/s ({} ticks in {:.2} s)",
+                    k + 1,
+                    budget.lockstep_runs,
+                    l.ticks_per_s,
+                    l.timed_ticks,
+                    l.timed_s
+                );
+                runs[usize::from(busy)].push(l);
+            }
         }
+        let [event_runs, poll_runs] = runs;
+        let mut lock = vec![pipeline::median_run(event_runs), pipeline::median_run(poll_runs)];
         let mut e2e = Vec::new();
         for busy in [false, true] {
             check(stop)?;
@@ -216,8 +226,8 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         let (in_process, ..) = pipeline::in_process(budget.lockstep_episodes)
             .map_err(|e| format!("pipeline in-process: {e}"))?;
         eprintln!("floe bench: pipeline in one process (no IPC): {in_process:.0} ticks/s");
-        let poll_lock = lock.pop();
-        let event_lock = lock.pop();
+        let poll_lock = lock.pop().flatten();
+        let event_lock = lock.pop().flatten();
         report.memory = event_lock.as_ref().map(|l| l.memory.clone());
         report.pipeline = Some(PipelineFigures {
             lockstep_ticks_per_s: event_lock.as_ref().map(|l| l.ticks_per_s),

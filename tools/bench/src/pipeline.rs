@@ -44,7 +44,7 @@ impl Bins {
 }
 
 /// p50 / p99 / max of an end-to-end latency, microseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct E2e {
     pub p50: f64,
     pub p99: f64,
@@ -63,6 +63,8 @@ pub struct Lockstep {
     pub timed_ticks: u64,
     pub timed_s: f64,
     pub episodes: usize,
+    /// Ticks per second of every run of this mode, in the order run; this one is the median.
+    pub runs_ticks_per_s: Vec<f64>,
     /// Scan published -> the wheel command it caused received, last episode.
     pub e2e_us: E2e,
     #[serde(skip)]
@@ -310,9 +312,21 @@ pub fn lockstep(
         timed_ticks,
         timed_s,
         episodes: run.lines.len(),
+        runs_ticks_per_s: vec![ticks_per_s],
         e2e_us,
         memory,
     })
+}
+
+/// The median run of several (by ticks per second; the upper median of an even count), with
+/// every run's rate recorded in it.
+pub fn median_run(mut runs: Vec<Lockstep>) -> Option<Lockstep> {
+    let rates: Vec<f64> = runs.iter().map(|r| r.ticks_per_s).collect();
+    runs.sort_by(|a, b| a.ticks_per_s.total_cmp(&b.ticks_per_s));
+    let mid = runs.len() / 2;
+    let mut m = runs.into_iter().nth(mid)?;
+    m.runs_ticks_per_s = rates;
+    Some(m)
 }
 
 /// Realtime at `speed` for at most `sim_seconds` (one episode: it may reach the goal first).
@@ -368,6 +382,24 @@ pub fn in_process(episodes: u32) -> Result<(f64, u64, f64), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_median_run_is_reported_with_every_rate() {
+        let run = |r: f64| Lockstep {
+            ticks_per_s: r,
+            timed_ticks: 1,
+            timed_s: 1.0,
+            episodes: 2,
+            runs_ticks_per_s: vec![r],
+            e2e_us: E2e::default(),
+            memory: Vec::new(),
+        };
+        let m = median_run(vec![run(5.0), run(1.0), run(4.0), run(2.0), run(3.0)]).unwrap();
+        assert_eq!(m.ticks_per_s, 3.0);
+        assert_eq!(m.runs_ticks_per_s, vec![5.0, 1.0, 4.0, 2.0, 3.0]);
+        assert_eq!(median_run(vec![run(1.0), run(2.0)]).unwrap().ticks_per_s, 2.0);
+        assert!(median_run(Vec::new()).is_none());
+    }
 
     #[test]
     fn rate_skips_the_first_episode() {

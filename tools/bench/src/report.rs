@@ -361,11 +361,18 @@ fn render_pipeline(out: &mut String, p: &PipelineFigures) {
                 name.to_string(),
                 fmt_rate(l.ticks_per_s),
                 format!(
-                    "{} ticks of {} episodes in {:.2} s (the first episode untimed); tick's chain p50 {} us",
+                    "{} ticks of {} episodes in {:.2} s (the first episode untimed); tick's chain p50 {} us{}",
                     l.timed_ticks,
                     l.episodes.saturating_sub(1),
                     l.timed_s,
-                    fmt_us(l.e2e_us.p50)
+                    fmt_us(l.e2e_us.p50),
+                    if l.runs_ticks_per_s.len() > 1 {
+                        let all: Vec<String> =
+                            l.runs_ticks_per_s.iter().map(|r| fmt_rate(*r)).collect();
+                        format!("; median of {} runs: {}", all.len(), all.join(", "))
+                    } else {
+                        String::new()
+                    }
                 ),
             ]);
         }
@@ -536,13 +543,13 @@ pub fn render(r: &Report) -> String {
                 ),
             ],
             vec![
-                "World::scan, 360 beams (floe-sim's scan)".into(),
+                "World::scan, 360 beams (floe-sim's scan, one fan cast)".into(),
                 fmt_rate(s.scan360_per_s),
                 "scans/s".into(),
                 String::new(),
             ],
             vec![
-                "bare ray casts of the same 360 beams".into(),
+                "bare ray casts of the same 360 beams, one BVH walk each".into(),
                 fmt_rate(s.scan360_per_s_bare),
                 "scans/s".into(),
                 format!(
