@@ -593,7 +593,11 @@ fn a_listener_wakes_up_on_publish_from_another_thread() {
     assert_eq!(woken.timed_wait(Duration::from_millis(20)).unwrap(), 0);
     // so does a wait shorter than a microsecond (iceoryx2 0.10 alone would block for good:
     // its socket timeout of zero microseconds means "no timeout")
-    for t in [Duration::ZERO, Duration::from_nanos(1), Duration::from_nanos(999)] {
+    for t in [
+        Duration::ZERO,
+        Duration::from_nanos(1),
+        Duration::from_nanos(999),
+    ] {
         assert_eq!(woken.timed_wait(t).unwrap(), 0, "{t:?}");
     }
 

@@ -273,7 +273,13 @@ impl World {
     }
 
     /// The nearest person along a ray, if nearer than `best` (or `max`).
-    fn people_along(&self, origin: Vec2, dir: Vec2, max: f32, mut best: Option<f32>) -> Option<f32> {
+    fn people_along(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        max: f32,
+        mut best: Option<f32>,
+    ) -> Option<f32> {
         for p in &self.people {
             if let Some(t) = p.cast_ray(origin, dir, best.unwrap_or(max)) {
                 best = Some(best.map_or(t, |b| b.min(t)));

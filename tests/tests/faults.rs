@@ -182,8 +182,17 @@ fn sigstop_of_the_policy_holds_the_robot_and_it_recovers() {
         Some(pid),
         "the same process carried on"
     );
+    // The stack recovers: the episode runs to its end and floe up reports it. (Whether the
+    // robot then reaches the goal depends on where the person walking through the room is
+    // when the robot moves again: the freeze shifts the robot's timing against hers, and
+    // the DQN is not collision-free in club-room, 99 % over 100 seeds. The SIGKILL test
+    // checks the goal.)
     let (code, out) = stack.wait_output("floe", Duration::from_secs(120));
-    assert_eq!(code, Some(0), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let outcome = v["outcome"].as_str().unwrap_or_default();
+    assert!(outcome == "goal" || outcome == "collision", "{out}");
+    assert_eq!(code, Some(if outcome == "goal" { 0 } else { 3 }), "{out}");
 }
 
 #[test]

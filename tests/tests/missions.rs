@@ -1,9 +1,7 @@
 //! Missions: the real four-process stack in lockstep with the shipped DQN reaches the
 //! goal without collision, and its exit summary's path length equals the in-process
-//! composition's for the same seed.
-//!
-//! hallway-payload is not in the list: the shipped DQN (trained unloaded) collides there
-//! (0 of 5 seeds in-process); that is open work, not hidden here.
+//! composition's for the same seed. hallway-payload is the hallway with 20 kg aboard: the
+//! wheels slip, encoder odometry drifts, and SLAM-lite's scan matching keeps the pose.
 
 use floe_pipeline::{InProcessStack, StackOptions};
 use floe_tests::TempDir;
@@ -50,4 +48,9 @@ fn club_room() {
 #[test]
 fn hallway() {
     mission("hallway", 0);
+}
+
+#[test]
+fn hallway_payload() {
+    mission("hallway-payload", 0);
 }

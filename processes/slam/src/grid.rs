@@ -418,37 +418,39 @@ impl ScrollingGrid {
             }
         };
 
+        // Where beam `i` of length `length` ends, in grid-local cell units.
+        let directions = &self.directions;
+        let end_of = |i: usize, length: f32| {
+            let (lx, ly) = directions[i];
+            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
+            (sx + dx * length * inv_res, sy + dy * length * inv_res)
+        };
+
         // Pass 1: hits. Pass 2: the free cells in front of hits and along no-returns, skipping
         // every cell already updated in this scan (so a hit wins).
         for (i, &r) in scan.iter().enumerate() {
             let Some((length, true)) = classify(r) else {
                 continue;
             };
-            let (lx, ly) = self.directions[i];
-            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
-            let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
+            let (ex, ey) = end_of(i, length);
             if let Some(k) = local_index(floor_i32(ex), floor_i32(ey))
                 && self.updated.first_time(k)
             {
                 self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
             }
         }
-        let free = FreeUpdate {
-            miss,
-            min,
-            max,
-        };
+        let free = FreeUpdate { miss, min, max };
         for (i, &r) in scan.iter().enumerate() {
             let Some((length, is_hit)) = classify(r) else {
                 continue;
             };
-            let (lx, ly) = self.directions[i];
-            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
-            let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
+            let (ex, ey) = end_of(i, length);
             let mut dda = Dda::new(sx, sy, ex, ey, !is_hit);
             // the traversal's parameter runs over [0, 1] along the beam's `length * inv_res` cells
             let t_stop = radius_cells / (length * inv_res);
-            if !dda.run(t_stop, |k| free.apply(&mut self.cells, &mut self.updated, k)) {
+            if !dda.run(t_stop, |k| {
+                free.apply(&mut self.cells, &mut self.updated, k)
+            }) {
                 self.paused[self.pending] = dda;
                 self.pending += 1;
             }
@@ -572,30 +574,8 @@ impl Dda {
         let (cx, cy) = (floor_i32(sx), floor_i32(sy));
         let (tx, ty) = (floor_i32(ex), floor_i32(ey));
         let (dx, dy) = (ex - sx, ey - sy);
-        let t_delta_x = if dx != 0.0 {
-            1.0 / dx.abs()
-        } else {
-            f32::INFINITY
-        };
-        let t_delta_y = if dy != 0.0 {
-            1.0 / dy.abs()
-        } else {
-            f32::INFINITY
-        };
-        let t_max_x = if dx > 0.0 {
-            (cx as f32 + 1.0 - sx) * t_delta_x
-        } else if dx < 0.0 {
-            (sx - cx as f32) * t_delta_x
-        } else {
-            f32::INFINITY
-        };
-        let t_max_y = if dy > 0.0 {
-            (cy as f32 + 1.0 - sy) * t_delta_y
-        } else if dy < 0.0 {
-            (sy - cy as f32) * t_delta_y
-        } else {
-            f32::INFINITY
-        };
+        let (t_delta_x, t_max_x) = Self::axis(sx, cx, dx);
+        let (t_delta_y, t_max_y) = Self::axis(sy, cy, dy);
         Self {
             cx,
             cy,
@@ -610,6 +590,24 @@ impl Dda {
             include_end,
             at_new_cell: true,
         }
+    }
+
+    /// Along one axis, for a segment starting at `s` in cell `c` and moving by `d` overall:
+    /// the parameter per cell crossed, and the parameter of the first cell boundary.
+    fn axis(s: f32, c: i32, d: f32) -> (f32, f32) {
+        let t_delta = if d != 0.0 {
+            1.0 / d.abs()
+        } else {
+            f32::INFINITY
+        };
+        let t_max = if d > 0.0 {
+            (c as f32 + 1.0 - s) * t_delta
+        } else if d < 0.0 {
+            (s - c as f32) * t_delta
+        } else {
+            f32::INFINITY
+        };
+        (t_delta, t_max)
     }
 
     /// Visits cells until the traversal ends (returns `true`) or the next cell would be

@@ -341,10 +341,7 @@ fn distinct_points(
     for (a, range) in ranges.iter().enumerate() {
         for (label, &(b, e)) in range.iter().enumerate() {
             for p in &points[b..e] {
-                let key = (
-                    (p[0] / step).round() as i64,
-                    (p[1] / step).round() as i64,
-                );
+                let key = ((p[0] / step).round() as i64, (p[1] / step).round() as i64);
                 keyed.push((key, group(a, label)));
             }
         }

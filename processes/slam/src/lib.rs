@@ -7,9 +7,10 @@
 //!    ray-tracing each 360-beam scan from the pose estimate.
 //! 2. [`labels`]: the paper's offline "Priority"/"Support" labelling of the cells around the
 //!    five candidate trajectories, and online their occupancy value read from the grid.
+//! 3. [`matcher`]: the pose estimate, odometry corrected against the map by scan matching
+//!    each tick (wheel slip makes odometry drift; Hector SLAM's Gauss-Newton matcher).
 //!
-//! The pose estimate is odometry passed through (scan matching comes later). After
-//! [`Slam::new`], [`Slam::step`], [`Slam::write_grid`] and [`SlamOutput::write_into`]
+//! After [`Slam::new`], [`Slam::step`], [`Slam::write_grid`] and [`SlamOutput::write_into`]
 //! allocate nothing.
 //!
 //! A process in a hurry splits the tick: [`Slam::step_near`] gives the trajectory values as
@@ -60,11 +61,37 @@ use shared_types::{OccupancyGrid, TrajectoryOccupancy};
 
 pub mod grid;
 pub mod labels;
+pub mod matcher;
 
 pub use grid::{GridParams, LOG_ODDS_SCALE, LogOdds, ScrollingGrid, probability};
 pub use labels::{Label, LabelParams, OccupancyLut, TrajectoryLabels};
+pub use matcher::{Match, MatchParams, ScanMatcher};
 
 const _: () = assert!(N_ACTIONS == shared_types::ACTIONS);
+
+/// Steps after a reset before scan matching starts (the first scans build the map it needs).
+pub const MATCH_AFTER_STEPS: u64 = 2;
+
+/// `base` moved by `delta` (expressed in `base`'s frame).
+fn compose(base: Pose2, delta: Pose2) -> Pose2 {
+    let (s, c) = base.theta.sin_cos();
+    Pose2::new(
+        base.x + c * delta.x - s * delta.y,
+        base.y + s * delta.x + c * delta.y,
+        wrap_angle(base.theta + delta.theta),
+    )
+}
+
+/// The motion from `from` to `to`, in `from`'s frame.
+fn relative(from: Pose2, to: Pose2) -> Pose2 {
+    let (s, c) = from.theta.sin_cos();
+    let (dx, dy) = (to.x - from.x, to.y - from.y);
+    Pose2::new(
+        c * dx + s * dy,
+        -s * dx + c * dy,
+        wrap_angle(to.theta - from.theta),
+    )
+}
 
 /// Pose estimates farther than this from the world origin are rejected, metres (beyond it
 /// `f32` positions are coarser than a centimetre).
@@ -90,6 +117,11 @@ pub struct SlamConfig {
     pub horizon_s: f32,
     /// Seconds between trajectory samples (default 0.1).
     pub sample_step_s: f32,
+    /// Correct the odometry against the map each tick (default on; see [`matcher`]). Off,
+    /// the pose estimate is the odometry as it comes.
+    pub scan_matching: bool,
+    /// The matcher's search and trust limits.
+    pub matching: MatchParams,
 }
 
 impl Default for SlamConfig {
@@ -103,6 +135,8 @@ impl Default for SlamConfig {
             lattice_factor: labels::DEFAULT_LATTICE_FACTOR,
             horizon_s: HORIZON_S,
             sample_step_s: labels::DEFAULT_SAMPLE_STEP_S,
+            scan_matching: true,
+            matching: MatchParams::default(),
         }
     }
 }
@@ -159,6 +193,13 @@ impl SlamConfig {
         check("unknown_prior", self.unknown_prior, 0.0, 1.0, "")?;
         check("lattice_factor", self.lattice_factor, 0.1, 1.0, "")?;
         check("horizon_s", self.horizon_s, 0.01, 60.0, " s")?;
+        let m = &self.matching;
+        check("matching.iterations", m.iterations as f32, 0.0, 50.0, "")?;
+        check("matching.max_shift_m", m.max_shift_m, 0.0, 10.0, " m")?;
+        check("matching.max_turn_rad", m.max_turn_rad, 0.0, 3.2, " rad")?;
+        check("matching.min_points", m.min_points as f32, 1.0, 360.0, "")?;
+        check("matching.prior_shift", m.prior_shift, 1e-6, 1e9, "")?;
+        check("matching.prior_turn", m.prior_turn, 1e-6, 1e12, "")?;
         check(
             "sample_step_s",
             self.sample_step_s,
@@ -262,6 +303,11 @@ pub struct Slam {
     steps: u64,
     /// How far [`Slam::step_near`] traces beams: the labels' reach plus two cells.
     near_radius_m: f32,
+    matcher: ScanMatcher,
+    /// The odometry of the last mapped step (the next prediction adds the motion since).
+    last_odometry: Option<Pose2>,
+    /// Steps since the map was started whose match was accepted / tried.
+    matches: (u64, u64),
 }
 
 impl Slam {
@@ -289,6 +335,9 @@ impl Slam {
         Ok(Self {
             grid: ScrollingGrid::new(config.grid_params(), start.x, start.y),
             near_radius_m: labels.reach_m() + 2.0 * config.resolution_m,
+            matcher: ScanMatcher::new(config.matching),
+            last_odometry: None,
+            matches: (0, 0),
             labels,
             lut: OccupancyLut::new(config.unknown_prior),
             config,
@@ -299,13 +348,16 @@ impl Slam {
         })
     }
 
-    /// One tick: integrates `scan` taken at `pose_estimate` into the grid (scrolling it if the
-    /// robot moved far enough) and evaluates the five trajectories there.
+    /// One tick: predicts the pose from the motion `odometry` reports since the last step,
+    /// corrects it against the map ([`matcher`], if [`SlamConfig::scan_matching`]),
+    /// integrates `scan` there (scrolling the grid if the robot moved far enough) and
+    /// evaluates the five trajectories at that pose. The first step after a reset takes the
+    /// odometry as it is.
     ///
-    /// Every range value is acceptable (see [`grid`] for what is skipped); a rejected pose
-    /// estimate leaves the grid alone (see [`SlamOutput::mapped`]). Allocates nothing.
-    pub fn step(&mut self, scan: &[f32; SCAN_BEAMS], pose_estimate: Pose2) -> SlamOutput {
-        let out = self.step_near(scan, pose_estimate);
+    /// Every range value is acceptable (see [`grid`] for what is skipped); a rejected
+    /// odometry pose leaves the grid alone (see [`SlamOutput::mapped`]). Allocates nothing.
+    pub fn step(&mut self, scan: &[f32; SCAN_BEAMS], odometry: Pose2) -> SlamOutput {
+        let out = self.step_near(scan, odometry);
         self.finish_scan();
         out
     }
@@ -316,15 +368,30 @@ impl Slam {
     /// rest of the scan for [`Slam::finish_scan`], so that a process can send the values on
     /// before the far cells are done. Call `finish_scan` before reading the grid; the next
     /// step finishes a pending scan itself. Allocates nothing.
-    pub fn step_near(&mut self, scan: &[f32; SCAN_BEAMS], pose_estimate: Pose2) -> SlamOutput {
+    pub fn step_near(&mut self, scan: &[f32; SCAN_BEAMS], odometry: Pose2) -> SlamOutput {
         self.steps += 1;
-        let mapped = pose_is_valid(pose_estimate);
+        let mapped = pose_is_valid(odometry);
         if mapped {
-            self.pose = Pose2::new(
-                pose_estimate.x,
-                pose_estimate.y,
-                wrap_angle(pose_estimate.theta),
-            );
+            let odometry = Pose2::new(odometry.x, odometry.y, wrap_angle(odometry.theta));
+            let predicted = match self.last_odometry {
+                Some(last) if self.config.scan_matching => {
+                    let mut p = compose(self.pose, relative(last, odometry));
+                    // the map needs a scan or two before it can correct anything
+                    if self.steps > MATCH_AFTER_STEPS {
+                        self.grid.finish_scan(); // match against the whole of the last scan
+                        self.matches.1 += 1;
+                        let m = self.matcher.refine(&self.grid, scan, &self.lidar, p);
+                        if m.accepted && pose_is_valid(m.pose) {
+                            self.matches.0 += 1;
+                            p = m.pose;
+                        }
+                    }
+                    p
+                }
+                _ => odometry,
+            };
+            self.last_odometry = Some(odometry);
+            self.pose = Pose2::new(predicted.x, predicted.y, wrap_angle(predicted.theta));
             self.grid
                 .integrate_scan_near(scan, self.pose, &self.lidar, self.near_radius_m);
         }
@@ -332,6 +399,11 @@ impl Slam {
             mapped,
             ..self.evaluate()
         }
+    }
+
+    /// Scan matches accepted and tried since the map was started (see [`matcher`]).
+    pub fn matches(&self) -> (u64, u64) {
+        self.matches
     }
 
     /// The rest of the scan [`Slam::step_near`] left: the free cells beyond the labels' reach.
@@ -365,6 +437,8 @@ impl Slam {
         }
         self.grid.reset(self.pose.x, self.pose.y);
         self.steps = 0;
+        self.last_odometry = None;
+        self.matches = (0, 0);
     }
 
     ///
@@ -430,6 +504,62 @@ noise_std = 0.0
 
     fn slam_for(s: &Scenario) -> Slam {
         Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap()
+    }
+
+    /// Pose error at the end of a drive down the hallway with a 20 kg payload (wheel slip),
+    /// SLAM-lite fed encoder odometry, with or without scan matching.
+    fn hallway_payload_drift(scan_matching: bool) -> (f32, f32, (u64, u64)) {
+        let s = Scenario::load("hallway-payload").unwrap();
+        let mut world = World::new(&s, 4);
+        let config = SlamConfig {
+            scan_matching,
+            ..SlamConfig::default()
+        };
+        let mut slam = Slam::new(config, s.lidar, s.robot, s.start).unwrap();
+        let mut odometry = sim::kinematics::Odometry::new(s.start);
+        let mut scan = [0.0; SCAN_BEAMS];
+        // along the free lane above the box (y = 3.0), steered by the true pose
+        for _ in 0..1200 {
+            world.scan(&mut scan);
+            let odo = odometry.update(&s.robot, world.encoder_ticks());
+            slam.step(&scan, odo);
+            let p = world.pose();
+            let omega = (1.5 * (3.0 - p.y) - 2.0 * wrap_angle(p.theta)).clamp(-0.5, 0.5);
+            let (left, right) = s.robot.wheel_speeds(0.15, omega);
+            world.advance(sim::robot::WheelSpeeds { left, right });
+        }
+        let (truth, est) = (world.pose(), slam.pose());
+        assert!(
+            truth.x > 15.0 && !world.in_collision(),
+            "the drive went wrong: {truth:?}"
+        );
+        let heading = wrap_angle(est.theta - truth.theta).abs();
+        (
+            (est.x - truth.x).hypot(est.y - truth.y),
+            heading,
+            slam.matches(),
+        )
+    }
+
+    #[test]
+    fn scan_matching_holds_the_pose_where_odometry_drifts() {
+        let (odo_err, odo_turn, _) = hallway_payload_drift(false);
+        let (err, turn, (accepted, tried)) = hallway_payload_drift(true);
+        eprintln!(
+            "odometry alone {odo_err} m {odo_turn} rad; matched {err} m {turn} rad, {accepted}/{tried}"
+        );
+        assert!(
+            tried > 1000 && accepted * 10 >= tried * 9,
+            "{accepted}/{tried} matches"
+        );
+        // The heading, which steers the robot into walls when it drifts, is held: the walls
+        // fix it every tick. Along a corridor the scan sees little of the motion (pillars
+        // and the box only), so the position still drifts, less than odometry alone.
+        assert!(
+            turn < 0.005 && odo_turn > 4.0 * turn,
+            "heading {turn} vs {odo_turn} rad"
+        );
+        assert!(err < 0.8 * odo_err, "position {err} vs {odo_err} m");
     }
 
     #[test]
@@ -548,9 +678,11 @@ noise_std = 0.0
             assert_eq!((out.priority, out.support), (first.priority, first.support));
         }
         assert!(cells == *slam.grid().cells());
-        // theta is wrapped
+        // theta is wrapped (and the scan matcher may turn it a little)
         let out = slam.step(&scan, Pose2::new(1.0, 1.5, 7.0));
-        assert!(out.mapped && (out.pose.theta - wrap_angle(7.0)).abs() < 1e-6);
+        let turn = MatchParams::default().max_turn_rad + 1e-5;
+        assert!(out.mapped && out.pose.theta.abs() <= std::f32::consts::PI);
+        assert!((out.pose.theta - wrap_angle(7.0)).abs() <= turn, "{out:?}");
         slam.reset(Pose2::new(40.0, -3.0, 0.0));
         assert!(slam.grid().cells().iter().all(|&c| c == 0));
         assert_eq!(slam.grid().world_to_cell(40.0, -3.0), Some((128, 128)));

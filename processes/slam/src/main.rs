@@ -44,6 +44,9 @@ struct Args {
     /// Publish the grid every N steps (it is 64 KiB; the trajectory values go out every step).
     #[arg(long, default_value_t = 1)]
     grid_every: u64,
+    /// Pose estimate = odometry as it comes (no scan-to-map correction).
+    #[arg(long)]
+    no_scan_matching: bool,
     /// Poll (yielding) instead of sleeping on events.
     #[arg(long)]
     busy_poll: bool,
@@ -57,13 +60,12 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
     if args.grid_every == 0 {
         return Err("--grid-every must be at least 1".into());
     }
-    let mut slam = Slam::new(
-        SlamConfig::default(),
-        scenario.lidar,
-        scenario.robot,
-        scenario.start,
-    )
-    .map_err(|e| e.to_string())?;
+    let config = SlamConfig {
+        scan_matching: !args.no_scan_matching,
+        ..SlamConfig::default()
+    };
+    let mut slam = Slam::new(config, scenario.lidar, scenario.robot, scenario.start)
+        .map_err(|e| e.to_string())?;
     let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
     let node = FloeNode::builder("floe-slam")
         .namespace(ns)

@@ -199,7 +199,10 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             }
         }
         let [event_runs, poll_runs] = runs;
-        let mut lock = vec![pipeline::median_run(event_runs), pipeline::median_run(poll_runs)];
+        let mut lock = vec![
+            pipeline::median_run(event_runs),
+            pipeline::median_run(poll_runs),
+        ];
         let mut e2e = Vec::new();
         for busy in [false, true] {
             check(stop)?;

@@ -397,7 +397,10 @@ mod tests {
         let m = median_run(vec![run(5.0), run(1.0), run(4.0), run(2.0), run(3.0)]).unwrap();
         assert_eq!(m.ticks_per_s, 3.0);
         assert_eq!(m.runs_ticks_per_s, vec![5.0, 1.0, 4.0, 2.0, 3.0]);
-        assert_eq!(median_run(vec![run(1.0), run(2.0)]).unwrap().ticks_per_s, 2.0);
+        assert_eq!(
+            median_run(vec![run(1.0), run(2.0)]).unwrap().ticks_per_s,
+            2.0
+        );
         assert!(median_run(Vec::new()).is_none());
     }
 

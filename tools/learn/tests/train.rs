@@ -27,12 +27,18 @@ tolerance = 0.35
 max_sim_seconds = 30.0
 "#;
 
+/// The room's file, written once per test process (tests run in parallel: rewriting it for
+/// each would let one test read it while another truncates it).
 fn room_file() -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("floe-learn-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join("tiny-room.toml");
-    std::fs::write(&p, ROOM).unwrap();
-    p
+    static FILE: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    FILE.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("floe-learn-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("tiny-room.toml");
+        std::fs::write(&p, ROOM).unwrap();
+        p
+    })
+    .clone()
 }
 
 fn mix() -> Mix {
