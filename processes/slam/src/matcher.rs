@@ -54,7 +54,8 @@ use crate::grid::{ScrollingGrid, probability};
 /// How [`ScanMatcher::refine`] searches and when it trusts the result.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MatchParams {
-    /// Gauss-Newton steps per scan (default 4).
+    /// Gauss-Newton steps per scan at most (default 4; it stops early once a step moves the
+    /// pose by less than a hundredth of a cell and 0.01 mrad).
     pub iterations: u32,
     /// Largest accepted correction of the position, metres (default 0.10: odometry drifts
     /// millimetres a tick, a larger jump is a wrong match).
@@ -202,6 +203,10 @@ impl ScanMatcher {
             for k in 0..3 {
                 xi[k] += step[k];
             }
+            // converged: a hundredth of a cell and a hundredth of a milliradian
+            if step[0].hypot(step[1]) < 0.01 && step[2].abs() < 1e-5 {
+                break;
+            }
         }
         let shift_m = ((xi[0] - start[0]).hypot(xi[1] - start[1]) * f64::from(res)) as f32;
         let turn = (xi[2] - start[2]).abs() as f32;
@@ -229,9 +234,15 @@ impl ScanMatcher {
             return None; // also NaN
         }
         let (i, j) = (u as usize, v as usize);
+        if i + 1 >= grid.width() || j + 1 >= grid.height() {
+            return None;
+        }
         let (fx, fy) = (u - i as f32, v - j as f32);
-        let at = |ix: usize, iy: usize| grid.cell(ix, iy).map(|l| self.occupancy[l as u8 as usize]);
-        let (m00, m10, m01, m11) = (at(i, j)?, at(i + 1, j)?, at(i, j + 1)?, at(i + 1, j + 1)?);
+        let cells = grid.cells();
+        let k = j * grid.width() + i;
+        let at = |k: usize| self.occupancy[cells[k] as u8 as usize];
+        let w = grid.width();
+        let (m00, m10, m01, m11) = (at(k), at(k + 1), at(k + w), at(k + w + 1));
         let m = (1.0 - fy) * ((1.0 - fx) * m00 + fx * m10) + fy * ((1.0 - fx) * m01 + fx * m11);
         let gx = (1.0 - fy) * (m10 - m00) + fy * (m11 - m01);
         let gy = (1.0 - fx) * (m01 - m00) + fx * (m11 - m10);
