@@ -5,6 +5,8 @@
 //! loop and, with the number of samples published (iceoryx2 0.10 allocates 48 bytes per
 //! loan) and WaitSet wake-ups (two small blocks each), splits the total into iceoryx2's
 //! share and floe's own. `--stats FILE` on a process writes the result as JSON at exit.
+//! It also counts per thread, so that a test can measure one call with
+//! [`allocations_during`] while the harness's other threads allocate.
 //!
 //! ```
 //! use shared_types::alloc_count::LoopStats;
@@ -17,30 +19,43 @@
 //! ```
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // const-initialised and without a destructor: reading it allocates nothing
+    static THREAD_ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+#[inline]
+fn count() {
+    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    // `try_with`: a thread being torn down may still free and allocate
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
 
 /// The system allocator, counting allocations (not frees).
 pub struct CountingAlloc;
 
 // SAFETY: every call is forwarded unchanged to `System`, which upholds GlobalAlloc's contract;
-// the counter is a side effect that touches no memory handed out.
+// the counters are a side effect that touches no memory handed out and allocates nothing.
 unsafe impl GlobalAlloc for CountingAlloc {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same layout contract as the caller's.
         unsafe { System.alloc(layout) }
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same layout contract as the caller's.
         unsafe { System.alloc_zeroed(layout) }
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: `ptr` was allocated by `System` through this allocator with `layout`.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -54,6 +69,19 @@ unsafe impl GlobalAlloc for CountingAlloc {
 /// Allocations made so far in this process (0 unless `CountingAlloc` is installed).
 pub fn allocations() -> u64 {
     ALLOCATIONS.load(Ordering::Relaxed)
+}
+
+/// Allocations made so far by the calling thread (0 unless `CountingAlloc` is installed).
+pub fn thread_allocations() -> u64 {
+    THREAD_ALLOCATIONS.try_with(Cell::get).unwrap_or(0)
+}
+
+/// Runs `f` and returns the allocations the calling thread made meanwhile, with `f`'s
+/// result (other threads' allocations are not counted).
+pub fn allocations_during<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    let before = thread_allocations();
+    let r = f();
+    (thread_allocations() - before, r)
 }
 
 /// Steady-state loop statistics of one process.

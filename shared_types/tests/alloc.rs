@@ -1,49 +1,17 @@
 //! The hot path allocates nothing beyond what iceoryx2's loan needs: waiting, receiving and
 //! notifying allocate nothing at all.
 //!
-//! A counting global allocator counts the allocations of the measuring thread only, so the
-//! other tests' threads do not disturb the count.
+//! floe's counting global allocator (`shared_types::alloc_count`) also counts per thread:
+//! only the measuring thread's allocations count, so the other tests' threads
+//! do not disturb the count.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use shared_types::alloc_count::{CountingAlloc, allocations_during as allocations};
 use std::time::Duration;
 
 use shared_types::*;
 
-struct Counting;
-
-thread_local! {
-    static MEASURING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; the thread-locals are const-initialised
-// and allocate nothing.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if MEASURING.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    COUNT.with(|c| c.set(0));
-    MEASURING.with(|m| m.set(true));
-    let r = f();
-    MEASURING.with(|m| m.set(false));
-    (COUNT.with(Cell::get), r)
-}
+static ALLOCATOR: CountingAlloc = CountingAlloc;
 
 #[test]
 fn steady_state_publish_wait_receive() {

@@ -1,11 +1,11 @@
 //! After construction, `Slam::step` (scrolling included), `Slam::write_grid` and
 //! `SlamOutput::write_into` allocate nothing.
 //!
-//! A counting global allocator counts the allocations of the measuring thread only, so the
-//! test harness's other threads do not disturb the count.
+//! floe's counting global allocator (`shared_types::alloc_count`) also counts per thread:
+//! only the measuring thread's allocations count, so the test harness's other threads
+//! do not disturb the count.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use shared_types::alloc_count::{CountingAlloc, allocations_during as allocations};
 
 use floe_slam::{Slam, SlamConfig};
 use shared_types::{OccupancyGrid, TrajectoryOccupancy};
@@ -15,56 +15,8 @@ use sim::robot::WheelSpeeds;
 use sim::scenario::Scenario;
 use sim::world::World;
 
-struct Counting;
-
-thread_local! {
-    static MEASURING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; the thread-locals are const-initialised
-// and allocate nothing.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if MEASURING.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        if MEASURING.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if MEASURING.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-fn allocations<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    COUNT.with(|c| c.set(0));
-    MEASURING.with(|m| m.set(true));
-    let r = f();
-    MEASURING.with(|m| m.set(false));
-    (COUNT.with(Cell::get), r)
-}
+static ALLOCATOR: CountingAlloc = CountingAlloc;
 
 #[test]
 fn the_counter_counts() {
