@@ -70,6 +70,20 @@ fn step_near(bencher: Bencher) {
         });
 }
 
+/// The scan matcher alone: the pose of a tick refined against the map of the ticks before.
+#[divan::bench]
+fn scan_match(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let mut slam = slam(&s);
+    for (scan, pose) in &ticks[..40] {
+        slam.step(scan, *pose);
+    }
+    let matcher = floe_slam::ScanMatcher::new(floe_slam::MatchParams::default());
+    let (scan, pose) = &ticks[40];
+    bencher
+        .bench_local(|| matcher.refine(slam.grid(), black_box(scan), &s.lidar, black_box(*pose)));
+}
+
 /// The trajectory values alone (the online labelling stage).
 #[divan::bench]
 fn evaluate(bencher: Bencher) {
