@@ -147,3 +147,66 @@ pub fn process_main(
         }
     }
 }
+
+/// The `main` of a floe tool that runs until done or interrupted (`floe record`, `floe
+/// replay`, `floe map`): installs the SIGINT/SIGTERM handler, runs the tool, and prints an
+/// error as one line `name: error: ...` with a failure status.
+pub fn tool_main(
+    name: &str,
+    run: impl FnOnce(&Shutdown) -> Result<std::process::ExitCode, String>,
+) -> std::process::ExitCode {
+    let shutdown = Shutdown::install();
+    run(&shutdown).unwrap_or_else(|e| {
+        eprintln!("{name}: error: {e}");
+        std::process::ExitCode::FAILURE
+    })
+}
+
+/// `YYYY-MM-DDTHH:MM:SSZ` (RFC 3339, UTC) of `secs` seconds since the Unix epoch: the
+/// stamp reports and policy files carry, without a date crate.
+pub fn utc_rfc3339(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+/// The current wall-clock time as [`utc_rfc3339`] (the epoch if the clock is before it).
+pub fn now_utc_rfc3339() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    utc_rfc3339(secs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_are_civil() {
+        assert_eq!(utc_rfc3339(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc_rfc3339(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(utc_rfc3339(1_700_000_000), "2023-11-14T22:13:20Z");
+        assert_eq!(utc_rfc3339(4_107_542_399), "2100-02-28T23:59:59Z");
+        let now = now_utc_rfc3339();
+        assert!(
+            now.ends_with('Z') && now.len() == 20 && now.as_str() > "2024",
+            "{now}"
+        );
+    }
+}

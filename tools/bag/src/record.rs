@@ -68,18 +68,9 @@ struct Channel {
     written: u64,
 }
 
-fn fail(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("floe record: error: {e}");
-    ExitCode::FAILURE
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    let shutdown = Shutdown::install();
-    match run(&args, &shutdown) {
-        Ok(code) => code,
-        Err(e) => fail(e),
-    }
+    shared_types::runtime::tool_main("floe record", |shutdown| run(&args, shutdown))
 }
 
 fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {

@@ -86,18 +86,9 @@ impl CodecVisitor for Open<'_> {
     }
 }
 
-fn fail(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("floe replay: error: {e}");
-    ExitCode::FAILURE
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    let shutdown = Shutdown::install();
-    match run(&args, &shutdown) {
-        Ok(code) => code,
-        Err(e) => fail(e),
-    }
+    shared_types::runtime::tool_main("floe replay", |shutdown| run(&args, shutdown))
 }
 
 struct Msg {

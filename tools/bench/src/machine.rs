@@ -65,28 +65,6 @@ pub fn load_avg(text: &str) -> [f64; 3] {
     ]
 }
 
-/// `YYYY-MM-DDTHH:MM:SSZ` of seconds since the Unix epoch.
-pub fn rfc3339_utc(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let rem = secs % 86_400;
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
-}
-
 fn git(args: &[&str]) -> Option<String> {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let out = Command::new("git")
@@ -123,7 +101,7 @@ impl Machine {
                 .unwrap_or_else(|| "unknown".into()),
             rustc: env!("FLOE_BENCH_RUSTC").to_string(),
             profile: env!("FLOE_BENCH_PROFILE").to_string(),
-            date_utc: rfc3339_utc(secs),
+            date_utc: shared_types::runtime::utc_rfc3339(secs),
             hostname: read("/proc/sys/kernel/hostname")
                 .map(|s| s.trim().to_string())
                 .unwrap_or_default(),
@@ -200,14 +178,6 @@ impl CpuSnapshot {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn dates_are_civil() {
-        assert_eq!(rfc3339_utc(0), "1970-01-01T00:00:00Z");
-        assert_eq!(rfc3339_utc(951_782_400), "2000-02-29T00:00:00Z");
-        assert_eq!(rfc3339_utc(1_700_000_000), "2023-11-14T22:13:20Z");
-        assert_eq!(rfc3339_utc(4_107_542_399), "2100-02-28T23:59:59Z");
-    }
 
     #[test]
     fn proc_texts_parse() {

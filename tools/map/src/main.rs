@@ -69,18 +69,9 @@ struct Args {
     no_idle: bool,
 }
 
-fn fail(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("floe map: error: {e}");
-    ExitCode::FAILURE
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    let shutdown = Shutdown::install();
-    match run(&args, &shutdown) {
-        Ok(code) => code,
-        Err(e) => fail(e),
-    }
+    shared_types::runtime::tool_main("floe map", |shutdown| run(&args, shutdown))
 }
 
 struct Taps {
