@@ -642,18 +642,9 @@ impl FloeNode {
         &self,
         path: ServicePath,
     ) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
-        let q = qos(path.topic);
         let name = Self::service_name(path);
-        self.node
-            .service_builder(&name)
-            .publish_subscribe::<T>()
-            .subscriber_max_buffer_size(q.subscriber_buffer)
-            .subscriber_max_borrowed_samples(q.max_borrowed)
-            .history_size(q.history)
-            .max_publishers(q.max_publishers)
-            .max_subscribers(q.max_subscribers)
-            .max_nodes(q.max_nodes)
-            .enable_safe_overflow(q.safe_overflow)
+        qos(path.topic)
+            .apply(self.node.service_builder(&name).publish_subscribe::<T>())
             .open_or_create()
             .map_err(|cause| self.pubsub_error::<T>(path, &name, cause))
     }

@@ -75,6 +75,29 @@ impl Qos {
     }
 }
 
+impl Qos {
+    /// Applies these sizes to an iceoryx2 publish-subscribe service builder: floe's ports
+    /// and anything that opens floe's services directly (the benchmark's raw-iceoryx2
+    /// baseline) size them the same way.
+    pub fn apply<T, S>(
+        &self,
+        builder: iceoryx2::service::builder::publish_subscribe::Builder<T, (), S>,
+    ) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), S>
+    where
+        T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend,
+        S: iceoryx2::service::Service,
+    {
+        builder
+            .subscriber_max_buffer_size(self.subscriber_buffer)
+            .subscriber_max_borrowed_samples(self.max_borrowed)
+            .history_size(self.history)
+            .max_publishers(self.max_publishers)
+            .max_subscribers(self.max_subscribers)
+            .max_nodes(self.max_nodes)
+            .enable_safe_overflow(self.safe_overflow)
+    }
+}
+
 /// The QoS of `topic`.
 ///
 /// | topic | buffer | history | publishers | subscribers | why |

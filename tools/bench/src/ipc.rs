@@ -336,17 +336,12 @@ fn raw_end<T: Pod>(rx: &str, tx: &str, topic: Topic, mode: Mode, read: bool) -> 
     let service_name =
         |s: &str| ServiceName::new(s).map_err(|e| format!("bad service name {s:?}: {e:?}"));
     let pubsub = |s: &str| -> Res<_> {
-        node.service_builder(&service_name(s)?)
-            .publish_subscribe::<T>()
-            .subscriber_max_buffer_size(q.subscriber_buffer)
-            .subscriber_max_borrowed_samples(q.max_borrowed)
-            .history_size(q.history)
-            .max_publishers(q.max_publishers)
-            .max_subscribers(q.max_subscribers)
-            .max_nodes(q.max_nodes)
-            .enable_safe_overflow(q.safe_overflow)
-            .open_or_create()
-            .map_err(|e| format!("cannot open {s}: {e}"))
+        q.apply(
+            node.service_builder(&service_name(s)?)
+                .publish_subscribe::<T>(),
+        )
+        .open_or_create()
+        .map_err(|e| format!("cannot open {s}: {e}"))
     };
     let event = |s: &str| -> Res<_> {
         node.service_builder(&service_name(s)?)

@@ -334,23 +334,14 @@ pub fn train(
                 lane.ep_return = 0.0;
                 lane.ep_steps = 0;
                 let n = stats.episodes();
-                if cfg.validate_every > 0
-                    && n.is_multiple_of(cfg.validate_every)
-                    && !validation.is_empty()
-                {
-                    let score = validation.run(&Policy::Dqn(l.online.clone()));
-                    if !quiet {
-                        eprintln!(
-                            "\nvalidation after {n} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
-                            100.0 * score.success_rate,
-                            score.path_ratio,
-                            score.value()
-                        );
-                    }
-                    if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
-                        best = Some((n, score, l.online.clone()));
-                    }
-                }
+                validation.keep_best(
+                    cfg.validate_every,
+                    n,
+                    &l.online,
+                    Policy::Dqn,
+                    quiet,
+                    &mut best,
+                );
                 checkpoint(n, stats.env_steps, &l.online);
             }
         }

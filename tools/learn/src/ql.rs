@@ -167,21 +167,14 @@ pub fn train(
             .clone();
         progress.show("ql", &row, cfg.episodes, "", false);
         let n = stats.episodes();
-        if cfg.validate_every > 0 && n.is_multiple_of(cfg.validate_every) && !validation.is_empty()
-        {
-            let score = validation.run(&Policy::QTable(table.clone()));
-            if !quiet {
-                eprintln!(
-                    "\nvalidation after {n} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
-                    100.0 * score.success_rate,
-                    score.path_ratio,
-                    score.value()
-                );
-            }
-            if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
-                best = Some((n, score, table.clone()));
-            }
-        }
+        validation.keep_best(
+            cfg.validate_every,
+            n,
+            &table,
+            Policy::QTable,
+            quiet,
+            &mut best,
+        );
         checkpoint(n, stats.env_steps, &table);
     }
     if let Some(row) = stats.rows.last() {

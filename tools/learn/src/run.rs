@@ -295,6 +295,35 @@ impl Score {
 }
 
 impl Validation {
+    /// The trainers' periodic check: after every `every` episodes (0: never) validates
+    /// `policy` (wrapped by `as_policy`), reports the score unless `quiet`, and keeps it in
+    /// `best` if it scores at least as well as the best so far (a later tie wins).
+    pub fn keep_best<P: Clone>(
+        &self,
+        every: u64,
+        episodes: u64,
+        policy: &P,
+        as_policy: impl FnOnce(P) -> Policy,
+        quiet: bool,
+        best: &mut Option<(u64, Score, P)>,
+    ) {
+        if every == 0 || !episodes.is_multiple_of(every) || self.is_empty() {
+            return;
+        }
+        let score = self.run(&as_policy(policy.clone()));
+        if !quiet {
+            eprintln!(
+                "\nvalidation after {episodes} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
+                100.0 * score.success_rate,
+                score.path_ratio,
+                score.value()
+            );
+        }
+        if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
+            *best = Some((episodes, score, policy.clone()));
+        }
+    }
+
     /// `seeds_per_scenario` seeds (training range, never evaluation seeds) on each of
     /// `scenarios`.
     pub fn new(scenarios: Vec<Scenario>, seeds_per_scenario: usize, train_seed: u64) -> Self {
