@@ -153,10 +153,8 @@ pub fn show(
 ) -> Result<CheckReport, CheckError> {
     let s = Scenario::load(name_or_path)?;
     let mut pic = viz::Picture::of_scenario(&s, 80.0);
-    if with_path {
-        if let Some(p) = shortest_path(&s) {
-            pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.5);
-        }
+    if with_path && let Some(p) = shortest_path(&s) {
+        pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.5);
     }
     pic.save_png(out)?;
     Ok(report(&s))
