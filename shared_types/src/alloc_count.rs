@@ -84,6 +84,10 @@ pub fn allocations_during<R>(f: impl FnOnce() -> R) -> (u64, R) {
     (thread_allocations() - before, r)
 }
 
+/// Ticks a process runs before [`LoopStats::start`]: its connections settle meanwhile
+/// (iceoryx2 allocates while peers come and go), so the counts cover the steady state only.
+pub const WARMUP_TICKS: u64 = 5;
+
 /// Steady-state loop statistics of one process.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoopStats {

@@ -49,6 +49,7 @@ pub mod episode;
 pub mod grid;
 pub mod header;
 pub mod ipc;
+pub mod pairing;
 pub mod policy;
 pub mod pose;
 pub mod qos;

@@ -4,7 +4,8 @@
 //! e-stop; odometry integrated from encoder ticks.
 //!
 //! Time is whatever clock is active: simulated seconds in lockstep, monotonic seconds in
-//! realtime. The process (`main.rs`) only moves samples in and out.
+//! realtime. [`DriveNode`] (in `node.rs`) is the process's logic one sample at a time;
+//! the process (`main.rs`) only moves samples in and out.
 //!
 //! ```
 //! use floe_drive::{Drive, DriveConfig};
@@ -17,6 +18,10 @@
 //! let later = drive.step(5.0, 0.1); // no fresh action for 4.9 s
 //! assert!(later.watchdog_stop);
 //! ```
+
+pub mod node;
+
+pub use node::DriveNode;
 
 use sim::geometry::Pose2;
 use sim::kinematics::{EncoderTicks, Odometry};

@@ -8,6 +8,7 @@
 //! - [`dwa`]: the classical baseline (`--policy dwa`), scoring the sampled trajectories.
 //! - [`shield`]: the safety shield that masks actions whose swept cells are occupied.
 //! - [`file`]: the policy file format (`FLOEPOL1`) the trainer writes.
+//! - [`node`]: [`PolicyNode`], the `floe-policy` process's logic one sample at a time.
 //!
 //! Every [`Policy`] yields a score per action shaped like Q-values (higher is better);
 //! [`decide`] applies the shield and picks one. A call to [`decide`] allocates nothing,
@@ -40,9 +41,12 @@
 pub mod dwa;
 pub mod file;
 pub mod mlp;
+pub mod node;
 pub mod qtable;
 pub mod shield;
 pub mod train;
+
+pub use node::PolicyNode;
 
 use shared_types::{Action, Header};
 use sim::geometry::{Pose2, Vec2};

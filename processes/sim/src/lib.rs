@@ -5,6 +5,10 @@
 //! the current state; then apply one wheel command (lockstep: the one caused by this
 //! tick's scan; realtime: the newest at the tick's deadline) and advance.
 //!
+//! [`SimNode`] (in `node.rs`) is the process's tick: the samples in their order and the
+//! clock ([`SimClock`], in `clock.rs`) that says when to apply which command; [`SimCore`]
+//! is the world underneath.
+//!
 //! ```
 //! use floe_sim::SimCore;
 //! use sim::{scenario::Scenario, robot::WheelSpeeds, episode::Outcome};
@@ -15,6 +19,12 @@
 //! core.fill_scan(&mut scan);
 //! assert_eq!(scan.ranges.len(), 360);
 //! ```
+
+pub mod clock;
+pub mod node;
+
+pub use clock::{ClockPolicy, ClockStep, SimClock};
+pub use node::{SimNode, TickSink};
 
 use hdrhistogram::Histogram;
 use serde::Serialize;

@@ -397,6 +397,10 @@ mod tests {
     }
 
     /// The per-point definition, point by point and probability by probability.
+    #[expect(
+        clippy::needless_range_loop,
+        reason = "the action indexes both the labels and the two outputs"
+    )]
     fn evaluate_per_point(
         l: &TrajectoryLabels,
         g: &ScrollingGrid,

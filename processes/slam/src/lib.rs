@@ -13,6 +13,9 @@
 //! After [`Slam::new`], [`Slam::step`], [`Slam::write_grid`] and [`SlamOutput::write_into`]
 //! allocate nothing.
 //!
+//! [`SlamNode`] (in `node.rs`) is the `floe-slam` process's logic one sample at a time
+//! (pairing scans and odometry by origin stamp, the episode reset, the samples it sends).
+//!
 //! A process in a hurry splits the tick: [`Slam::step_near`] gives the trajectory values as
 //! soon as the cells they read are final (the hits and the beams within the labels' reach,
 //! about half the ray tracing), [`Slam::finish_scan`] does the rest of the beams afterwards,
@@ -62,10 +65,12 @@ use shared_types::{OccupancyGrid, TrajectoryOccupancy};
 pub mod grid;
 pub mod labels;
 pub mod matcher;
+pub mod node;
 
 pub use grid::{GridParams, LOG_ODDS_SCALE, LogOdds, ScrollingGrid, probability};
 pub use labels::{Label, LabelParams, OccupancyLut, TrajectoryLabels};
 pub use matcher::{Match, MatchParams, ScanMatcher};
+pub use node::{SlamNode, SlamStep};
 
 const _: () = assert!(N_ACTIONS == shared_types::ACTIONS);
 
