@@ -7,7 +7,7 @@
 //! - [`qtable`]: tabular Q-learning's table and its discretisation of the same observation.
 //! - [`dwa`]: the classical baseline (`--policy dwa`), scoring the sampled trajectories.
 //! - [`shield`]: the safety shield that masks actions whose swept cells are occupied.
-//! - [`file`]: the policy file format (`FLOEPOL1`) the trainer writes.
+//! - [`file`](mod@file): the policy file format (`FLOEPOL1`) the trainer writes.
 //! - [`node`]: [`PolicyNode`], the `floe-policy` process's logic one sample at a time.
 //!
 //! Every [`Policy`] yields a score per action shaped like Q-values (higher is better);

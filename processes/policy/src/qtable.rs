@@ -20,7 +20,7 @@
 //! - **Goal bearing, 8 bins of 45 deg centred on 0:** `round(4 * obs[25])` modulo 8, so bin
 //!   0 is [-22.5, 22.5) deg (straight ahead), 2 is 90 deg to the left, 4 behind, 6 to the
 //!   right. Non-finite reads as bin 0.
-//! - **Goal distance, 2 bins:** `0` near (< 1 m, obs[24] < 0.1), else `1` far (NaN: far).
+//! - **Goal distance, 2 bins:** `0` near (< 1 m, `obs[24] < 0.1`), else `1` far (NaN: far).
 //!
 //! `state = ((((s0 * 3 + s1) * 3 + s2) * 3 + s3) * 3 + s4) * 16 + bearing * 2 + distance`,
 //! in `0..3888` (3^5 * 8 * 2) for every input, garbage included.
