@@ -1,42 +1,61 @@
-//! Counting heap allocations, to prove a process's tick allocates nothing of floe's own.
+//! Counting heap allocations, measured per side of the iceoryx2 boundary: to prove that a
+//! process's tick allocates nothing of floe's own.
 //!
-//! Every floe binary installs [`CountingAlloc`] as its global allocator (one relaxed atomic
-//! increment per allocation). [`LoopStats`] snapshots the count around the steady-state
-//! loop and, with the number of samples published (iceoryx2 0.10 allocates 48 bytes per
-//! loan) and WaitSet wake-ups (two small blocks each), splits the total into iceoryx2's
-//! share and floe's own. `--stats FILE` on a process writes the result as JSON at exit.
-//! It also counts per thread, so that a test can measure one call with
-//! [`allocations_during`] while the harness's other threads allocate.
+//! Every floe binary installs [`CountingAlloc`] as its global allocator. The port wrappers
+//! ([`crate::port`]) run every iceoryx2 call inside [`inside_iceoryx2`], which raises a
+//! thread-local depth marker; the allocator attributes each allocation of the current thread
+//! to *inside* iceoryx2 (marker raised) or *outside* it (floe's own code, and everything else).
+//! Nothing is modelled or estimated: the goal "floe allocates nothing per tick" is
+//! `outside == 0` over the steady state, read straight from the counters.
+//!
+//! [`LoopStats`] snapshots both counters around the steady-state loop; `--stats FILE` on a
+//! process writes its [`LoopReport`] as JSON at exit. The counters also exist per thread, so a
+//! test can measure one call with [`allocations_during`] / [`counts_during`] while the
+//! harness's other threads allocate.
 //!
 //! ```
-//! use shared_types::alloc_count::LoopStats;
+//! use shared_types::alloc_count::{LoopStats, inside_iceoryx2, is_inside_iceoryx2};
+//! assert!(!is_inside_iceoryx2());
+//! assert!(inside_iceoryx2(is_inside_iceoryx2));
+//!
 //! let mut stats = LoopStats::new("doc");
 //! stats.start(0);
 //! stats.tick();
 //! stats.stop(1);
-//! assert_eq!(stats.ticks, 1);
-//! assert_eq!(stats.loans, 1);
+//! assert_eq!((stats.ticks, stats.loans), (1, 1));
+//! // without `CountingAlloc` installed as the global allocator nothing is counted
+//! assert_eq!(stats.report().allocations_outside_iceoryx2, 0);
 //! ```
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+static INSIDE: AtomicU64 = AtomicU64::new(0);
+static OUTSIDE: AtomicU64 = AtomicU64::new(0);
 
 thread_local! {
-    // const-initialised and without a destructor: reading it allocates nothing
-    static THREAD_ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    // All const-initialised and without a destructor: touching them allocates nothing (the
+    // allocator itself reads them).
+    static DEPTH: Cell<u32> = const { Cell::new(0) };
+    static THREAD_INSIDE: Cell<u64> = const { Cell::new(0) };
+    static THREAD_OUTSIDE: Cell<u64> = const { Cell::new(0) };
 }
 
 #[inline]
 fn count() {
-    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    // `try_with`: a thread being torn down may still free and allocate
-    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+    // `try_with`: a thread being torn down may still allocate; it counts as outside.
+    let inside = DEPTH.try_with(|d| d.get() > 0).unwrap_or(false);
+    let (global, local) = if inside {
+        (&INSIDE, &THREAD_INSIDE)
+    } else {
+        (&OUTSIDE, &THREAD_OUTSIDE)
+    };
+    global.fetch_add(1, Ordering::Relaxed);
+    let _ = local.try_with(|c| c.set(c.get() + 1));
 }
 
-/// The system allocator, counting allocations (not frees).
+/// The system allocator, counting allocations (not frees) inside and outside iceoryx2.
 pub struct CountingAlloc;
 
 // SAFETY: every call is forwarded unchanged to `System`, which upholds GlobalAlloc's contract;
@@ -66,46 +85,120 @@ unsafe impl GlobalAlloc for CountingAlloc {
     }
 }
 
-/// Allocations made so far in this process (0 unless `CountingAlloc` is installed).
+/// Lowers the depth marker when dropped, also when the iceoryx2 call unwinds.
+struct DepthGuard;
+
+impl Drop for DepthGuard {
+    fn drop(&mut self) {
+        let _ = DEPTH.try_with(|d| d.set(d.get().saturating_sub(1)));
+    }
+}
+
+/// Runs `f` (a call into iceoryx2) with the calling thread marked as inside iceoryx2: the
+/// allocations it makes count as iceoryx2's. Nests. The port wrappers wrap every iceoryx2 call
+/// in it; code outside [`crate::port`] has no reason to.
+#[inline]
+pub fn inside_iceoryx2<R>(f: impl FnOnce() -> R) -> R {
+    let _ = DEPTH.try_with(|d| d.set(d.get() + 1));
+    let _guard = DepthGuard;
+    f()
+}
+
+/// Whether the calling thread is inside an iceoryx2 call (see [`inside_iceoryx2`]).
+pub fn is_inside_iceoryx2() -> bool {
+    DEPTH.try_with(|d| d.get() > 0).unwrap_or(false)
+}
+
+/// Allocation counts, split at the iceoryx2 boundary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AllocCounts {
+    /// Made while inside an iceoryx2 call.
+    pub inside: u64,
+    /// Made anywhere else: floe's own code (and the standard library it calls).
+    pub outside: u64,
+}
+
+impl AllocCounts {
+    /// Both sides together.
+    pub fn total(self) -> u64 {
+        self.inside + self.outside
+    }
+
+    /// The growth from `earlier` to `self`.
+    pub fn since(self, earlier: AllocCounts) -> AllocCounts {
+        AllocCounts {
+            inside: self.inside.wrapping_sub(earlier.inside),
+            outside: self.outside.wrapping_sub(earlier.outside),
+        }
+    }
+}
+
+/// Allocations made so far in this process, all threads (zero unless `CountingAlloc` is
+/// installed).
+pub fn counts() -> AllocCounts {
+    AllocCounts {
+        inside: INSIDE.load(Ordering::Relaxed),
+        outside: OUTSIDE.load(Ordering::Relaxed),
+    }
+}
+
+/// Allocations made so far by the calling thread (zero unless `CountingAlloc` is installed).
+pub fn thread_counts() -> AllocCounts {
+    AllocCounts {
+        inside: THREAD_INSIDE.try_with(Cell::get).unwrap_or(0),
+        outside: THREAD_OUTSIDE.try_with(Cell::get).unwrap_or(0),
+    }
+}
+
+/// All allocations made so far in this process (0 unless `CountingAlloc` is installed).
 pub fn allocations() -> u64 {
-    ALLOCATIONS.load(Ordering::Relaxed)
+    counts().total()
 }
 
-/// Allocations made so far by the calling thread (0 unless `CountingAlloc` is installed).
+/// All allocations made so far by the calling thread (0 unless `CountingAlloc` is installed).
 pub fn thread_allocations() -> u64 {
-    THREAD_ALLOCATIONS.try_with(Cell::get).unwrap_or(0)
+    thread_counts().total()
 }
 
-/// Runs `f` and returns the allocations the calling thread made meanwhile, with `f`'s
-/// result (other threads' allocations are not counted).
-pub fn allocations_during<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    let before = thread_allocations();
+/// Runs `f` and returns the allocations the calling thread made meanwhile, both sides split,
+/// with `f`'s result (other threads' allocations are not counted).
+pub fn counts_during<R>(f: impl FnOnce() -> R) -> (AllocCounts, R) {
+    let before = thread_counts();
     let r = f();
-    (thread_allocations() - before, r)
+    (thread_counts().since(before), r)
+}
+
+/// Runs `f` and returns all allocations the calling thread made meanwhile (inside and outside
+/// iceoryx2), with `f`'s result (other threads' allocations are not counted).
+pub fn allocations_during<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    let (n, r) = counts_during(f);
+    (n.total(), r)
 }
 
 /// Steady-state loop statistics of one process.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoopStats {
+    /// The process name.
     pub process: String,
     /// Ticks handled while counting.
     pub ticks: u64,
-    /// All heap allocations while counting.
-    pub allocations: u64,
-    /// Samples published while counting (one iceoryx2 allocation each).
+    /// Heap allocations while counting, split at the iceoryx2 boundary.
+    pub allocations: AllocCounts,
+    /// Samples published while counting.
     pub loans: u64,
-    /// WaitSet wake-ups while counting (two iceoryx2 allocations each).
+    /// WaitSet wake-ups while counting.
     pub waitset_wakeups: u64,
     /// Samples lost to full buffers (gaps in the publishers' sequence numbers), all inputs,
     /// in the steady state (see [`LoopStats::set_missed`]).
     pub missed: u64,
     missed_at_start: Option<u64>,
     counting: bool,
-    mark_allocs: u64,
+    mark: AllocCounts,
     mark_sent: u64,
 }
 
 impl LoopStats {
+    /// Statistics of `process`, not counting yet.
     pub fn new(process: &str) -> Self {
         Self {
             process: process.to_string(),
@@ -117,7 +210,7 @@ impl LoopStats {
     pub fn start(&mut self, sent: u64) {
         if !self.counting {
             self.counting = true;
-            self.mark_allocs = allocations();
+            self.mark = counts();
             self.mark_sent = sent;
         }
     }
@@ -126,8 +219,10 @@ impl LoopStats {
     pub fn stop(&mut self, sent: u64) {
         if self.counting {
             self.counting = false;
-            self.allocations += allocations() - self.mark_allocs;
-            self.loans += sent - self.mark_sent;
+            let grown = counts().since(self.mark);
+            self.allocations.inside += grown.inside;
+            self.allocations.outside += grown.outside;
+            self.loans += sent.saturating_sub(self.mark_sent);
         }
     }
 
@@ -141,30 +236,23 @@ impl LoopStats {
         }
     }
 
+    /// Whether counting is on.
     pub fn is_counting(&self) -> bool {
         self.counting
     }
 
+    /// Counts one tick (while counting).
     pub fn tick(&mut self) {
         if self.counting {
             self.ticks += 1;
         }
     }
 
+    /// Counts one WaitSet wake-up (while counting).
     pub fn wakeup(&mut self) {
         if self.counting {
             self.waitset_wakeups += 1;
         }
-    }
-
-    /// What iceoryx2 0.10 allocates for the loans and wake-ups counted.
-    pub fn iceoryx2_share(&self) -> u64 {
-        self.loans + 2 * self.waitset_wakeups
-    }
-
-    /// Allocations beyond iceoryx2's share: floe's own (the goal is zero).
-    pub fn floe_allocations(&self) -> i64 {
-        self.allocations as i64 - self.iceoryx2_share() as i64
     }
 
     /// Resident memory of this process, KiB (from /proc/self/status), if readable.
@@ -174,33 +262,68 @@ impl LoopStats {
         line.split_whitespace().nth(1)?.parse().ok()
     }
 
-    /// The JSON object `--stats FILE` writes.
-    pub fn to_json(&self) -> String {
-        let per_tick = |n: i64| {
+    /// What `--stats FILE` writes, with the resident memory read now.
+    pub fn report(&self) -> LoopReport {
+        let per_tick = |n: u64| {
             if self.ticks == 0 {
                 0.0
             } else {
                 n as f64 / self.ticks as f64
             }
         };
-        format!(
-            "{{\"process\":\"{}\",\"ticks\":{},\"missed\":{},\"allocations\":{},\"loans\":{},\"waitset_wakeups\":{},\"iceoryx2_allocations\":{},\"floe_allocations\":{},\"allocs_per_tick\":{:.4},\"floe_allocs_per_tick\":{:.4},\"rss_kib\":{}}}",
-            self.process,
-            self.ticks,
-            self.missed,
-            self.allocations,
-            self.loans,
-            self.waitset_wakeups,
-            self.iceoryx2_share(),
-            self.floe_allocations(),
-            per_tick(self.allocations as i64),
-            per_tick(self.floe_allocations()),
-            Self::rss_kib().map_or("null".to_string(), |v| v.to_string()),
-        )
+        LoopReport {
+            process: self.process.clone(),
+            ticks: self.ticks,
+            missed: self.missed,
+            allocations: self.allocations.total(),
+            allocations_inside_iceoryx2: self.allocations.inside,
+            allocations_outside_iceoryx2: self.allocations.outside,
+            inside_iceoryx2_per_tick: per_tick(self.allocations.inside),
+            outside_iceoryx2_per_tick: per_tick(self.allocations.outside),
+            loans: self.loans,
+            waitset_wakeups: self.waitset_wakeups,
+            rss_kib: Self::rss_kib(),
+        }
     }
 
-    /// Writes [`to_json`](Self::to_json) to `path`.
-    pub fn write(&self, path: &std::path::Path) -> std::io::Result<()> {
-        std::fs::write(path, self.to_json() + "\n")
+    /// The JSON object `--stats FILE` writes ([`LoopReport`]).
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string(&self.report())
     }
+
+    /// Writes [`to_json`](Self::to_json) and a newline to `path`.
+    pub fn write(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let mut json = self.to_json().map_err(std::io::Error::other)?;
+        json.push('\n');
+        std::fs::write(path, json)
+    }
+}
+
+/// The steady-state statistics of one process, as `--stats FILE` writes them (JSON).
+///
+/// Nothing is clamped or estimated: both allocation counts are measured.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LoopReport {
+    /// The process name.
+    pub process: String,
+    /// Ticks counted.
+    pub ticks: u64,
+    /// Input samples lost to full buffers.
+    pub missed: u64,
+    /// Every heap allocation while counting.
+    pub allocations: u64,
+    /// Allocations made inside iceoryx2 calls.
+    pub allocations_inside_iceoryx2: u64,
+    /// Allocations made outside iceoryx2 calls: floe's own (the goal is zero).
+    pub allocations_outside_iceoryx2: u64,
+    /// `allocations_inside_iceoryx2` per tick.
+    pub inside_iceoryx2_per_tick: f64,
+    /// `allocations_outside_iceoryx2` per tick.
+    pub outside_iceoryx2_per_tick: f64,
+    /// Samples published while counting.
+    pub loans: u64,
+    /// WaitSet wake-ups while counting.
+    pub waitset_wakeups: u64,
+    /// Resident memory at the end, KiB.
+    pub rss_kib: Option<u64>,
 }

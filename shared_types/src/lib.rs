@@ -1,12 +1,12 @@
 //! The floe sample contract: the fixed-layout sample types every floe process exchanges over
 //! iceoryx2 zero-copy shared memory, the topics they travel on, the QoS of each topic, and the
-//! one module ([`ipc`]) through which processes open their ports.
+//! one module ([`port`]) through which processes open their ports.
 //!
 //! - Samples ([`LaserScan`], [`WheelTicks`], [`Pose2D`], [`EpisodeStatus`], [`Goal`],
 //!   [`OccupancyGrid`], [`TrajectoryOccupancy`], [`Action`], [`WheelCommand`], [`EStop`]) are
 //!   `#[repr(C)]`, hold only numbers and fixed arrays, start with a [`Header`] and carry a
 //!   versioned iceoryx2 type name (`floe::LaserScan::v1`): a peer built with another layout
-//!   version is refused with [`IpcError::IncompatibleType`]. Their `Default` is all zero.
+//!   version is refused with [`OpenError::IncompatibleType`]. Their `Default` is all zero.
 //! - [`Topic`]s live in a [`Namespace`] as the iceoryx2 service `floe/<ns>/<topic>`.
 //! - [`qos()`] is the single table of buffer sizes and port limits.
 //! - [`FloeNode`] opens [`Publisher`]s, [`Subscriber`]s and [`Listener`]s.
@@ -48,11 +48,10 @@ pub mod drive;
 pub mod episode;
 pub mod grid;
 pub mod header;
-pub mod ipc;
 pub mod policy;
+pub mod port;
 pub mod pose;
 pub mod qos;
-pub mod runtime;
 pub mod scan;
 pub mod topics;
 
@@ -60,11 +59,14 @@ pub use drive::{EStop, TICKS_PER_REV, WheelCommand, WheelTicks};
 pub use episode::{EpisodeState, EpisodeStatus, UnknownEpisodeState};
 pub use grid::{GRID_CELLS, GRID_H, GRID_W, LOG_ODDS_UNKNOWN, OccupancyGrid};
 pub use header::{Header, monotonic_ns};
-pub use ipc::{
-    DeadNodeCleanup, FloeNode, FloeNodeBuilder, Ipc, IpcError, Listener, LoanedSample, PortCounts,
-    Publisher, ReadySample, Sample, ServiceInfo, Subscriber, cleanup_dead_nodes, floe_config,
-};
 pub use policy::{ACTIONS, Action, TrajectoryOccupancy};
+pub use port::{
+    CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode, FloeNodeBuilder, Ipc,
+    LOG_LEVEL_ENV, Listener, LoanedSample, MIN_TIMED_WAIT, NodeCreateError, OpenError, PortCounts,
+    Publisher, RawSample, RawTap, ReadySample, ReceiveError, Sample, SendError, ServiceInfo,
+    Subscriber, TapOpenError, WaitError, WaitMode, WaitSet, WaitSetError, WaitSetGuard, Waiter,
+    Woken, cleanup_dead_nodes, floe_config,
+};
 pub use pose::{Goal, Pose2D};
 pub use qos::{Qos, TAPS, qos};
 pub use scan::{LaserScan, NO_RETURN, SCAN_BEAMS};

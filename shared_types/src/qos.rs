@@ -2,7 +2,7 @@
 //!
 //! Every port of a topic is opened with the same values (`open_or_create` verifies that an
 //! existing service offers at least what is requested), so a process built with an older table
-//! is refused with [`IpcError::IncompatibleQos`](crate::IpcError::IncompatibleQos) instead of
+//! is refused with [`OpenError::IncompatibleQos`](crate::OpenError::IncompatibleQos) instead of
 //! misbehaving.
 //!
 //! Rules behind the numbers:

@@ -54,3 +54,68 @@ fn steady_state_publish_wait_receive() {
         assert_eq!(n, 0, "try_wait/receive allocated");
     }
 }
+
+#[test]
+fn allocations_are_attributed_to_the_side_of_the_iceoryx2_boundary_they_happen_on() {
+    use shared_types::alloc_count::{AllocCounts, counts_during, inside_iceoryx2};
+
+    let ns = Namespace::new(&format!("t-alloc-side-{}", std::process::id())).unwrap();
+    let node = FloeNode::builder("floe-test")
+        .namespace(ns)
+        .create()
+        .unwrap();
+    let sub = node.subscriber::<WheelCommand>().unwrap();
+    let publisher = node.publisher::<WheelCommand>().unwrap();
+    for _ in 0..3 {
+        publisher.publish_with(|_| ()).unwrap();
+        while sub.receive().unwrap().is_some() {}
+    }
+
+    // a deliberate allocation of floe's own, outside any port call
+    let (n, v) = counts_during(|| std::hint::black_box(Vec::<u64>::with_capacity(16)));
+    assert_eq!(
+        n,
+        AllocCounts {
+            inside: 0,
+            outside: 1
+        }
+    );
+    drop(v);
+
+    // one made while inside an iceoryx2 call counts as iceoryx2's
+    let (n, b) = counts_during(|| inside_iceoryx2(|| std::hint::black_box(Box::new(7u64))));
+    assert_eq!(
+        n,
+        AllocCounts {
+            inside: 1,
+            outside: 0
+        }
+    );
+    drop(b);
+
+    // a send: iceoryx2's loan allocates inside; the fill closure is floe's code, outside
+    let (n, _) = counts_during(|| publisher.publish_with(|_| ()).unwrap());
+    assert_eq!(
+        n.outside, 0,
+        "a send allocates nothing of floe's own: {n:?}"
+    );
+    assert!(n.inside >= 1, "iceoryx2 0.10's loan allocates: {n:?}");
+    let (n, _) = counts_during(|| {
+        publisher
+            .publish_with(|c| {
+                let scratch = std::hint::black_box(vec![1.0f32; 4]);
+                c.left_rad_s = scratch[0];
+            })
+            .unwrap()
+    });
+    assert_eq!(
+        n.outside, 1,
+        "the closure's allocation is floe's own: {n:?}"
+    );
+    assert!(n.inside >= 1, "{n:?}");
+
+    // receiving allocates nothing on either side
+    let (n, got) = counts_during(|| sub.latest().unwrap().map(|c| c.left_rad_s));
+    assert_eq!(got, Some(1.0));
+    assert_eq!(n, AllocCounts::default());
+}

@@ -499,7 +499,7 @@ fn a_stale_type_version_is_refused_with_a_clear_error() {
     let err = current.subscriber::<LaserScan>().unwrap_err();
     assert!(matches!(
         err,
-        IpcError::IncompatibleType {
+        OpenError::IncompatibleType {
             expected: "floe::LaserScan::v1",
             ..
         }
@@ -513,7 +513,7 @@ fn a_stale_type_version_is_refused_with_a_clear_error() {
     );
     assert!(matches!(
         current.publisher::<LaserScan>().unwrap_err(),
-        IpcError::IncompatibleType { .. }
+        OpenError::IncompatibleType { .. }
     ));
     // listeners are typeless and still work; other topics are unaffected
     current.listener::<LaserScan>().unwrap();
@@ -525,7 +525,7 @@ fn a_type_on_a_foreign_topic_is_refused() {
     let node = node(unique_ns("wrong"));
     node.publisher_on::<Pose2D>(Topic::Odom).unwrap();
     let err = node.publisher_on::<Pose2D>(Topic::Scan).unwrap_err();
-    assert!(matches!(err, IpcError::WrongTopic { .. }));
+    assert!(matches!(err, OpenError::WrongTopic { .. }));
     assert!(
         err.to_string()
             .ends_with("/scan carries floe::LaserScan::v1, not floe::Pose2D::v1"),
@@ -578,7 +578,7 @@ fn bad_namespaces_are_rejected_clearly() {
     );
     assert!(Namespace::new("a/b").is_err());
     assert!(Namespace::new(&"n".repeat(65)).is_err());
-    let err: IpcError = Namespace::new("ü").unwrap_err().into();
+    let err: NodeCreateError = Namespace::new("ü").unwrap_err().into();
     assert!(err.to_string().starts_with("invalid namespace \"ü\""));
 }
 
@@ -806,8 +806,6 @@ fn a_late_subscriber_gets_the_history_once_the_publisher_updates() {
 
 #[test]
 fn a_waitset_waits_on_several_topics() {
-    use shared_types::iceoryx2::prelude::WaitSetAttachmentId;
-
     let node = node(unique_ns("ws"));
     let scans = node.listener::<LaserScan>().unwrap();
     let estops = node.listener::<EStop>().unwrap();
@@ -815,24 +813,16 @@ fn a_waitset_waits_on_several_topics() {
     let publisher = node.publisher::<EStop>().unwrap();
 
     let waitset = node.waitset().unwrap();
-    let scan_guard = waitset.attach_notification(scans.as_iox()).unwrap();
-    let estop_guard = waitset.attach_notification(estops.as_iox()).unwrap();
+    let scan_guard = waitset.attach(&scans).unwrap();
+    let estop_guard = waitset.attach(&estops).unwrap();
 
     publisher.publish(&EStop::release(Header::now())).unwrap();
     let mut woke = Vec::new();
-    waitset
-        .wait_and_process_once_with_timeout(
-            |id: WaitSetAttachmentId<Ipc>| {
-                woke.push((
-                    id.has_event_from(&scan_guard),
-                    id.has_event_from(&estop_guard),
-                ));
-                CallbackProgression::Continue
-            },
-            WAIT,
-        )
+    let n = waitset
+        .wait_with(WAIT, |w| woke.push((w.is(&scan_guard), w.is(&estop_guard))))
         .unwrap();
     assert_eq!(woke, [(false, true)]);
+    assert_eq!(n, 1);
     assert!(estops.try_wait().unwrap() > 0);
     assert!(!estop_sub.receive().unwrap().unwrap().is_engaged());
 }

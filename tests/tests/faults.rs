@@ -4,7 +4,6 @@
 use std::time::Duration;
 
 use floe_tests::{Processes, find_pid, signal, wait_until};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
 use shared_types::{FloeNode, Namespace, Subscriber, WheelCommand, WheelTicks};
 
 struct Tap {
@@ -22,7 +21,6 @@ impl Tap {
     fn new(ns: &str) -> Self {
         let node = FloeNode::builder("test-tap")
             .namespace(Namespace::new(ns).unwrap())
-            .signal_handling(SignalHandlingMode::Disabled)
             .create()
             .unwrap();
         Self {

@@ -8,7 +8,6 @@ use floe_drive::{Drive, DriveConfig};
 use floe_slam::{Slam, SlamConfig};
 use floe_tests::{Processes, wait_until};
 use proptest::prelude::*;
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
 use shared_types::{
     EpisodeStatus, FloeNode, Goal, Header, LaserScan, Namespace, Pose2D, Topic, WheelCommand,
     WheelTicks, monotonic_ns,
@@ -61,7 +60,6 @@ fn garbage_scans_into_the_running_processes_never_reach_the_wheels() {
     stack.spawn("floe-policy", &["--policy", "dwa"]);
     let node = FloeNode::builder("test-fake-sim")
         .namespace(Namespace::new(&stack.ns).unwrap())
-        .signal_handling(SignalHandlingMode::Disabled)
         .create()
         .unwrap();
     let cmds = node.subscriber::<WheelCommand>().unwrap();

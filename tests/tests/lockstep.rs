@@ -43,23 +43,37 @@ fn lockstep_stack_equals_the_in_process_composition_bit_for_bit() {
     );
     assert_eq!(summary["ticks"].as_u64().unwrap(), run.summary.ticks);
 
-    // No heap allocation per tick in floe's own code: every allocation in the steady-state
-    // loop is iceoryx2's (one per loaned sample, two per WaitSet wake-up).
+    // No heap allocation per tick in floe's own code, measured: every allocation in the
+    // steady-state loop was made inside an iceoryx2 call.
     for p in ["sim", "drive", "slam", "policy"] {
         let text = std::fs::read_to_string(dir.path(&format!("{p}.json"))).unwrap();
         let s: serde_json::Value = serde_json::from_str(&text).unwrap();
         let ticks = s["ticks"].as_u64().unwrap();
         assert!(ticks >= 300, "{p}: only {ticks} ticks counted");
-        let allocs = s["allocations"].as_u64().unwrap();
-        let iox = s["iceoryx2_allocations"].as_u64().unwrap();
-        assert!(
-            allocs <= iox,
-            "{p}: {allocs} allocations in {ticks} ticks, iceoryx2 accounts for {iox}: {s}"
+        let outside = s["allocations_outside_iceoryx2"].as_u64().unwrap();
+        let inside = s["allocations_inside_iceoryx2"].as_u64().unwrap();
+        assert_eq!(
+            outside, 0,
+            "{p}: {outside} allocations of floe's own in {ticks} ticks: {s}"
         );
-        assert!(
-            s["loans"].as_u64().unwrap() >= ticks,
-            "{p}: publishes every tick"
-        );
+        assert_eq!(s["allocations"].as_u64().unwrap(), inside + outside, "{s}");
+        let loans = s["loans"].as_u64().unwrap();
+        let wakeups = s["waitset_wakeups"].as_u64().unwrap();
+        assert!(loans >= ticks, "{p}: publishes every tick");
+        // iceoryx2 0.10 allocates once per loan and twice per WaitSet wake-up. Exact for the
+        // processes that sleep on one listener; the drive's WaitSet count is only reported
+        // (a wake-up at either end of the counted window may fall outside it).
+        if wakeups == 0 {
+            assert_eq!(
+                inside, loans,
+                "{p}: iceoryx2 allocated other than once per loan: {s}"
+            );
+        } else {
+            eprintln!(
+                "{p}: {inside} allocations inside iceoryx2 in {ticks} ticks \
+                 ({loans} loans, {wakeups} WaitSet wake-ups)"
+            );
+        }
     }
 }
 

@@ -3,7 +3,6 @@
 use std::time::{Duration, Instant};
 
 use floe_tests::Processes;
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
 use shared_types::{FloeNode, Namespace, WheelCommand};
 
 fn start_realtime(tag: &str) -> Processes {
@@ -28,7 +27,6 @@ fn start_realtime(tag: &str) -> Processes {
 fn tap(ns: &str) -> FloeNode {
     FloeNode::builder("test-tap")
         .namespace(Namespace::new(ns).unwrap())
-        .signal_handling(SignalHandlingMode::Disabled)
         .create()
         .unwrap()
 }

@@ -5,7 +5,6 @@
 use std::time::{Duration, Instant};
 
 use floe_tests::{Processes, TempDir};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
 
 fn rss_kib(pid: u32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -96,9 +95,13 @@ fn soak_200k_lockstep_ticks_on_random_worlds() {
         let text = std::fs::read_to_string(dir.path(&format!("{name}.json"))).unwrap();
         let st: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert_eq!(st["missed"], 0, "{name}: sequence gaps: {st}");
-        assert!(
-            st["allocations"].as_u64().unwrap() <= st["iceoryx2_allocations"].as_u64().unwrap(),
-            "{name}: {st}"
+        assert_eq!(
+            st["allocations_outside_iceoryx2"], 0,
+            "{name}: allocations of floe's own: {st}"
+        );
+        eprintln!(
+            "soak: {name}: {} allocations inside iceoryx2 in {} ticks",
+            st["allocations_inside_iceoryx2"], st["ticks"]
         );
         let r = &samples[k];
         assert!(r.len() >= 3, "{name}: too few memory samples ({r:?})");
@@ -112,7 +115,6 @@ fn soak_200k_lockstep_ticks_on_random_worlds() {
     // Nothing of this namespace is left in iceoryx2.
     let node = shared_types::FloeNode::builder("soak-check")
         .namespace(shared_types::Namespace::new(&stack.ns).unwrap())
-        .signal_handling(SignalHandlingMode::Disabled)
         .create()
         .unwrap();
     let left = node.list_services(Some(node.namespace())).unwrap();

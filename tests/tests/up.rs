@@ -186,7 +186,6 @@ fn ctrl_c_to_floe_up_stops_the_real_stack_and_leaves_nothing_behind() {
     }
     let node = shared_types::FloeNode::builder("upint-check")
         .namespace(shared_types::Namespace::new(&ns).unwrap())
-        .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
         .create()
         .unwrap();
     assert!(

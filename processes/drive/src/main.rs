@@ -10,12 +10,11 @@ use std::time::Duration;
 
 use clap::Parser;
 use floe_drive::{Drive, DriveConfig, DriveOutput};
+use floe_runtime::Shutdown;
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode};
-use shared_types::runtime::{Shutdown, WaitMode};
 use shared_types::{
-    Action, EStop, FloeNode, Header, IpcError, Namespace, Pose2D, Topic, WheelCommand, WheelTicks,
-    monotonic_ns,
+    Action, EStop, FloeNode, Header, Namespace, Pose2D, SendError, Topic, WaitMode, WheelCommand,
+    WheelTicks, monotonic_ns,
 };
 use sim::geometry::Pose2;
 use sim::kinematics::EncoderTicks;
@@ -62,7 +61,7 @@ fn publish_cmd(
     pubs: &shared_types::Publisher<WheelCommand>,
     cause: &Header,
     out: DriveOutput,
-) -> Result<usize, IpcError> {
+) -> Result<usize, SendError> {
     pubs.publish_with(|c| {
         c.header = Header::caused_by(monotonic_ns(), cause);
         c.left_rad_s = out.wheels.left;
@@ -71,33 +70,26 @@ fn publish_cmd(
     })
 }
 
-fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), String> {
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario).map_err(anyhow::Error::msg)?;
     if !(args.watchdog_timeout.is_finite() && args.watchdog_timeout > 0.0) {
-        return Err(format!(
+        anyhow::bail!(
             "--watchdog-timeout must be positive, got {}",
             args.watchdog_timeout
-        ));
+        );
     }
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
-    let node = FloeNode::builder("floe-drive")
-        .namespace(ns)
-        .signal_handling(SignalHandlingMode::Disabled)
-        .create()
-        .map_err(|e| e.to_string())?;
-    let ipc = |e: IpcError| e.to_string();
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(anyhow::Error::msg)?;
+    let node = FloeNode::builder("floe-drive").namespace(ns).create()?;
     // Subscribers before publishers: once our publishers exist, the sim may start.
-    let ticks = node.subscriber::<WheelTicks>().map_err(ipc)?;
-    let truth = node
-        .subscriber_on::<Pose2D>(Topic::GroundTruth)
-        .map_err(ipc)?;
-    let actions = node.subscriber::<Action>().map_err(ipc)?;
-    let estops = node.subscriber::<EStop>().map_err(ipc)?;
-    let l_ticks = node.listener::<WheelTicks>().map_err(ipc)?;
-    let l_actions = node.listener::<Action>().map_err(ipc)?;
-    let l_estop = node.listener::<EStop>().map_err(ipc)?;
-    let odom = node.publisher_on::<Pose2D>(Topic::Odom).map_err(ipc)?;
-    let cmds = node.publisher::<WheelCommand>().map_err(ipc)?;
+    let ticks = node.subscriber::<WheelTicks>()?;
+    let truth = node.subscriber_on::<Pose2D>(Topic::GroundTruth)?;
+    let actions = node.subscriber::<Action>()?;
+    let estops = node.subscriber::<EStop>()?;
+    let l_ticks = node.listener::<WheelTicks>()?;
+    let l_actions = node.listener::<Action>()?;
+    let l_estop = node.listener::<EStop>()?;
+    let odom = node.publisher_on::<Pose2D>(Topic::Odom)?;
+    let cmds = node.publisher::<WheelCommand>()?;
 
     let config = DriveConfig {
         watchdog_timeout_s: args.watchdog_timeout,
@@ -109,18 +101,12 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         dt_s: scenario.dt,
     };
     let mode = WaitMode::from_busy_poll(args.busy_poll);
-    let waitset = node.waitset().map_err(ipc)?;
+    let waitset = node.waitset()?;
     let _guards = if mode == WaitMode::Event {
         Some((
-            waitset
-                .attach_notification(l_ticks.as_iox())
-                .map_err(|e| format!("{e:?}"))?,
-            waitset
-                .attach_notification(l_actions.as_iox())
-                .map_err(|e| format!("{e:?}"))?,
-            waitset
-                .attach_notification(l_estop.as_iox())
-                .map_err(|e| format!("{e:?}"))?,
+            waitset.attach(&l_ticks)?,
+            waitset.attach(&l_actions)?,
+            waitset.attach(&l_estop)?,
         ))
     } else {
         None
@@ -132,27 +118,22 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
         match mode {
             WaitMode::Event => {
                 stats.wakeup();
-                waitset
-                    .wait_and_process_once_with_timeout(
-                        |_| CallbackProgression::Continue,
-                        Duration::from_millis(100),
-                    )
-                    .map_err(|e| format!("waiting on wheel_ticks/action/estop failed: {e:?}"))?;
+                waitset.wait(Duration::from_millis(100))?;
                 // The WaitSet only says something arrived; consume the notifications.
                 for l in [&l_ticks, &l_actions, &l_estop] {
-                    l.try_wait().map_err(ipc)?;
+                    l.try_wait()?;
                 }
             }
             WaitMode::BusyPoll => std::thread::yield_now(),
         }
-        while let Some(e) = estops.receive().map_err(ipc)? {
+        while let Some(e) = estops.receive()? {
             st.drive.on_estop(e.is_engaged());
             let out = st.drive.step(st.now_s, 0.0);
             // Not caused by a scan: a chain of its own, which lockstep does not mistake
             // for the tick's command.
-            publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
+            publish_cmd(&cmds, &Header::at(monotonic_ns()), out)?;
         }
-        while let Some(t) = ticks.receive().map_err(ipc)? {
+        while let Some(t) = ticks.receive()? {
             seen_ticks += 1;
             if seen_ticks == WARMUP_TICKS {
                 stats.start(sent());
@@ -165,7 +146,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 // New episode: the initial pose is the simulator's pose at its first tick
                 // (published just before the ticks).
                 let mut start = None;
-                while let Some(p) = truth.receive().map_err(ipc)? {
+                while let Some(p) = truth.receive()? {
                     if p.header.origin_stamp_ns == t.header.origin_stamp_ns {
                         start = Some(Pose2::new(p.x as f32, p.y as f32, p.theta as f32));
                     }
@@ -173,7 +154,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 st.drive.start_episode(start.unwrap_or(scenario.start));
                 st.episode = Some(t.episode);
             } else {
-                while truth.receive().map_err(ipc)?.is_some() {}
+                while truth.receive()?.is_some() {}
             }
             st.now_s = t.tick as f64 * t.dt_s as f64;
             st.dt_s = t.dt_s;
@@ -191,17 +172,16 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 o.theta = theta;
                 o.v = ds / dt;
                 o.omega = dtheta / dt;
-            })
-            .map_err(ipc)?;
+            })?;
             // Watchdog: with no fresh action, keep commanding (ramping to zero) once a tick,
             // on a chain of its own (lockstep waits for the command caused by the scan).
             if let Some(out) = st.drive.watchdog_command(st.now_s, st.dt_s) {
-                publish_cmd(&cmds, &Header::at(monotonic_ns()), out).map_err(ipc)?;
+                publish_cmd(&cmds, &Header::at(monotonic_ns()), out)?;
             }
         }
-        while let Some(a) = actions.receive().map_err(ipc)? {
+        while let Some(a) = actions.receive()? {
             let out = st.drive.command_for_action(st.now_s, a.v, a.omega, st.dt_s);
-            publish_cmd(&cmds, &a.header, out).map_err(ipc)?;
+            publish_cmd(&cmds, &a.header, out)?;
         }
     }
     stats.stop(sent());
@@ -211,7 +191,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::process_main("floe-drive", args.stats.as_deref(), |shutdown, stats| {
+    floe_runtime::process_main("floe-drive", args.stats.as_deref(), |shutdown, stats| {
         run(&args, shutdown, stats)
     })
 }

@@ -9,12 +9,11 @@ use std::time::Duration;
 
 use clap::Parser;
 use floe_policy::shield::ShieldParams;
+use floe_runtime::Shutdown;
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
-use shared_types::runtime::{Shutdown, WaitMode, Waiter};
 use shared_types::{
-    Action, FloeNode, Goal, Header, IpcError, LaserScan, Namespace, Pose2D, Topic,
-    TrajectoryOccupancy, monotonic_ns,
+    Action, FloeNode, Goal, Header, LaserScan, Namespace, Pose2D, Topic, TrajectoryOccupancy,
+    WaitMode, Waiter, monotonic_ns,
 };
 use sim::geometry::{Pose2, Vec2};
 use sim::scenario::Scenario;
@@ -56,36 +55,29 @@ struct Args {
     stats: Option<std::path::PathBuf>,
 }
 
-fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), String> {
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
-    let policy = floe_policy::load_policy(&args.policy).map_err(|e| e.to_string())?;
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario).map_err(anyhow::Error::msg)?;
+    let policy = floe_policy::load_policy(&args.policy).map_err(anyhow::Error::msg)?;
     if !(args.shield_threshold.is_finite() && (0.0..=1.0).contains(&args.shield_threshold)) {
-        return Err(format!(
+        anyhow::bail!(
             "--shield-threshold must be in [0, 1], got {}",
             args.shield_threshold
-        ));
+        );
     }
     let shield = (!args.no_shield).then_some(ShieldParams {
         priority_threshold: args.shield_threshold,
     });
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
-    let node = FloeNode::builder("floe-policy")
-        .namespace(ns)
-        .signal_handling(SignalHandlingMode::Disabled)
-        .create()
-        .map_err(|e| e.to_string())?;
-    let ipc = |e: IpcError| e.to_string();
-    let scans = node.subscriber::<LaserScan>().map_err(ipc)?;
-    let poses = node
-        .subscriber_on::<Pose2D>(Topic::PoseEstimate)
-        .map_err(ipc)?;
-    let occupancy = node.subscriber::<TrajectoryOccupancy>().map_err(ipc)?;
-    let goals = node.subscriber::<Goal>().map_err(ipc)?;
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(anyhow::Error::msg)?;
+    let node = FloeNode::builder("floe-policy").namespace(ns).create()?;
+    let scans = node.subscriber::<LaserScan>()?;
+    let poses = node.subscriber_on::<Pose2D>(Topic::PoseEstimate)?;
+    let occupancy = node.subscriber::<TrajectoryOccupancy>()?;
+    let goals = node.subscriber::<Goal>()?;
     let waiter = Waiter::new(
-        node.listener::<TrajectoryOccupancy>().map_err(ipc)?,
+        node.listener::<TrajectoryOccupancy>()?,
         WaitMode::from_busy_poll(args.busy_poll),
     );
-    let actions = node.publisher::<Action>().map_err(ipc)?;
+    let actions = node.publisher::<Action>()?;
 
     let lidar = scenario.lidar;
     let mut goal: Option<Vec2> = None;
@@ -94,17 +86,17 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
     let mut pose: Option<(u64, Pose2)> = None;
     let mut decisions = 0u64;
     while !shutdown.requested() {
-        waiter.wait(Duration::from_millis(100)).map_err(ipc)?;
-        while let Some(g) = goals.receive().map_err(ipc)? {
+        waiter.wait(Duration::from_millis(100))?;
+        while let Some(g) = goals.receive()? {
             if g.x.is_finite() && g.y.is_finite() {
                 goal = Some(Vec2::new(g.x as f32, g.y as f32));
             }
         }
-        while let Some(occ) = occupancy.receive().map_err(ipc)? {
+        while let Some(occ) = occupancy.receive()? {
             let origin = occ.header.origin_stamp_ns;
             // The scan and pose estimate of the same tick arrived before the occupancy.
             while scan_origin != origin {
-                match scans.receive().map_err(ipc)? {
+                match scans.receive()? {
                     Some(s) => {
                         scan.copy_from_slice(&s.ranges);
                         scan_origin = s.header.origin_stamp_ns;
@@ -113,7 +105,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 }
             }
             while pose.is_none_or(|(o, _)| o != origin) {
-                match poses.receive().map_err(ipc)? {
+                match poses.receive()? {
                     Some(p) => {
                         pose = Some((
                             p.header.origin_stamp_ns,
@@ -146,9 +138,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 (&occ.priority, &occ.support),
                 shield,
             );
-            actions
-                .publish_with(|a| *a = d.to_action(Header::caused_by(monotonic_ns(), &occ.header)))
-                .map_err(ipc)?;
+            actions.publish_with(|a| {
+                *a = d.to_action(Header::caused_by(monotonic_ns(), &occ.header))
+            })?;
         }
     }
     stats.stop(actions.sent());
@@ -158,7 +150,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::process_main("floe-policy", args.stats.as_deref(), |shutdown, stats| {
+    floe_runtime::process_main("floe-policy", args.stats.as_deref(), |shutdown, stats| {
         run(&args, shutdown, stats)
     })
 }

@@ -10,12 +10,12 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
+use floe_runtime::{ClockMode, Shutdown};
 use floe_sim::{Latency, LatencySummary, SimCore};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::runtime::{ClockMode, Shutdown, WaitMode, Waiter};
 use shared_types::{
-    EpisodeStatus, FloeNode, Goal, IpcError, LaserScan, Namespace, Pose2D, Topic, WheelCommand,
-    WheelTicks, monotonic_ns,
+    EpisodeStatus, FloeNode, Goal, LaserScan, Namespace, Pose2D, SendError, Topic, WaitMode,
+    Waiter, WheelCommand, WheelTicks, monotonic_ns,
 };
 use sim::robot::WheelSpeeds;
 use sim::scenario::Scenario;
@@ -79,14 +79,18 @@ struct Args {
 #[derive(Debug)]
 enum Failure {
     Usage(String),
-    Ipc(IpcError),
+    /// A port failed (open, send, receive or wait).
+    Ipc(anyhow::Error),
     NotReady(Vec<&'static str>),
-    Stalled { tick: u64, seconds: f64 },
+    Stalled {
+        tick: u64,
+        seconds: f64,
+    },
 }
 
-impl From<IpcError> for Failure {
-    fn from(e: IpcError) -> Self {
-        Self::Ipc(e)
+impl<E: std::error::Error + Send + Sync + 'static> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Self::Ipc(e.into())
     }
 }
 
@@ -94,7 +98,7 @@ impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Usage(m) => f.write_str(m),
-            Self::Ipc(e) => write!(f, "{e}"),
+            Self::Ipc(e) => write!(f, "{e:#}"),
             Self::NotReady(missing) => write!(
                 f,
                 "gave up waiting for {} (no publisher appeared); start them, or pass --no-wait-ready",
@@ -156,7 +160,7 @@ struct Ports {
 }
 
 /// Publishes the current state; returns the scan's stamp (the tick's origin).
-fn publish_tick(p: &Ports, core: &SimCore, lat: &LatencySummary) -> Result<u64, IpcError> {
+fn publish_tick(p: &Ports, core: &SimCore, lat: &LatencySummary) -> Result<u64, SendError> {
     let stamp = monotonic_ns();
     let (scan_h, caused) = SimCore::headers(stamp);
     p.scan.publish_with(|s| {
@@ -221,10 +225,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(bool,
     }
     let ns = Namespace::from_arg_or_env(args.ns.as_deref())
         .map_err(|e| Failure::Usage(e.to_string()))?;
-    let node = FloeNode::builder("floe-sim")
-        .namespace(ns)
-        .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
-        .create()?;
+    let node = FloeNode::builder("floe-sim").namespace(ns).create()?;
     let ports = Ports {
         cmds: node.subscriber::<WheelCommand>()?,
         waiter: Waiter::new(

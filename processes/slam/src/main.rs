@@ -11,13 +11,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use floe_runtime::Shutdown;
 use floe_slam::{Slam, SlamConfig};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
-use shared_types::runtime::{Shutdown, WaitMode, Waiter};
 use shared_types::{
-    EpisodeStatus, FloeNode, Header, IpcError, LaserScan, Namespace, OccupancyGrid, Pose2D, Topic,
-    TrajectoryOccupancy, monotonic_ns,
+    EpisodeStatus, FloeNode, Header, LaserScan, Namespace, OccupancyGrid, Pose2D, Topic,
+    TrajectoryOccupancy, WaitMode, Waiter, monotonic_ns,
 };
 use sim::geometry::Pose2;
 use sim::scenario::Scenario;
@@ -55,36 +54,29 @@ struct Args {
     stats: Option<std::path::PathBuf>,
 }
 
-fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), String> {
-    let scenario = Scenario::load(&args.scenario).map_err(|e| e.to_string())?;
+fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario).map_err(anyhow::Error::msg)?;
     if args.grid_every == 0 {
-        return Err("--grid-every must be at least 1".into());
+        anyhow::bail!("--grid-every must be at least 1");
     }
     let config = SlamConfig {
         scan_matching: !args.no_scan_matching,
         ..SlamConfig::default()
     };
     let mut slam = Slam::new(config, scenario.lidar, scenario.robot, scenario.start)
-        .map_err(|e| e.to_string())?;
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
-    let node = FloeNode::builder("floe-slam")
-        .namespace(ns)
-        .signal_handling(SignalHandlingMode::Disabled)
-        .create()
-        .map_err(|e| e.to_string())?;
-    let ipc = |e: IpcError| e.to_string();
-    let scans = node.subscriber::<LaserScan>().map_err(ipc)?;
-    let odoms = node.subscriber_on::<Pose2D>(Topic::Odom).map_err(ipc)?;
-    let episodes = node.subscriber::<EpisodeStatus>().map_err(ipc)?;
+        .map_err(anyhow::Error::msg)?;
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(anyhow::Error::msg)?;
+    let node = FloeNode::builder("floe-slam").namespace(ns).create()?;
+    let scans = node.subscriber::<LaserScan>()?;
+    let odoms = node.subscriber_on::<Pose2D>(Topic::Odom)?;
+    let episodes = node.subscriber::<EpisodeStatus>()?;
     let waiter = Waiter::new(
-        node.listener_on(Topic::Odom).map_err(ipc)?,
+        node.listener_on(Topic::Odom)?,
         WaitMode::from_busy_poll(args.busy_poll),
     );
-    let pose_out = node
-        .publisher_on::<Pose2D>(Topic::PoseEstimate)
-        .map_err(ipc)?;
-    let occ_out = node.publisher::<TrajectoryOccupancy>().map_err(ipc)?;
-    let grid_out = node.publisher::<OccupancyGrid>().map_err(ipc)?;
+    let pose_out = node.publisher_on::<Pose2D>(Topic::PoseEstimate)?;
+    let occ_out = node.publisher::<TrajectoryOccupancy>()?;
+    let grid_out = node.publisher::<OccupancyGrid>()?;
     let sent = || pose_out.sent() + occ_out.sent() + grid_out.sent();
 
     let mut scan = Box::new([f32::INFINITY; sim::lidar::SCAN_BEAMS]);
@@ -92,11 +84,11 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
     let mut episode: Option<u32> = None;
     let mut steps = 0u64;
     while !shutdown.requested() {
-        waiter.wait(Duration::from_millis(100)).map_err(ipc)?;
-        while let Some(odom) = odoms.receive().map_err(ipc)? {
+        waiter.wait(Duration::from_millis(100))?;
+        while let Some(odom) = odoms.receive()? {
             let origin = odom.header.origin_stamp_ns;
             while scan_origin != origin {
-                match scans.receive().map_err(ipc)? {
+                match scans.receive()? {
                     Some(s) => {
                         scan.copy_from_slice(&s.ranges);
                         scan_origin = s.header.origin_stamp_ns;
@@ -108,7 +100,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
                 continue; // the scan of this tick was lost: skip the tick rather than mix ticks
             }
             let pose = Pose2::new(odom.x as f32, odom.y as f32, odom.theta as f32);
-            while let Some(st) = episodes.receive().map_err(ipc)? {
+            while let Some(st) = episodes.receive()? {
                 if episode != Some(st.episode) {
                     episode = Some(st.episode);
                     slam.reset(pose);
@@ -125,30 +117,24 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
             let out = slam.step_near(&scan, pose);
             let caused = Header::caused_by(monotonic_ns(), &odom.header);
             // the pose first: the policy wakes on the values and reads the pose of the tick
-            pose_out
-                .publish_with(|p| {
-                    p.header = caused;
-                    p.x = out.pose.x as f64;
-                    p.y = out.pose.y as f64;
-                    p.theta = out.pose.theta as f64;
-                    p.v = odom.v;
-                    p.omega = odom.omega;
-                })
-                .map_err(ipc)?;
-            occ_out
-                .publish_with(|o| {
-                    o.header = caused;
-                    out.write_into(o);
-                })
-                .map_err(ipc)?;
+            pose_out.publish_with(|p| {
+                p.header = caused;
+                p.x = out.pose.x as f64;
+                p.y = out.pose.y as f64;
+                p.theta = out.pose.theta as f64;
+                p.v = odom.v;
+                p.omega = odom.omega;
+            })?;
+            occ_out.publish_with(|o| {
+                o.header = caused;
+                out.write_into(o);
+            })?;
             slam.finish_scan();
             if steps % args.grid_every == 0 {
-                grid_out
-                    .publish_with(|g| {
-                        g.header = caused;
-                        slam.write_grid(g);
-                    })
-                    .map_err(ipc)?;
+                grid_out.publish_with(|g| {
+                    g.header = caused;
+                    slam.write_grid(g);
+                })?;
             }
         }
     }
@@ -159,7 +145,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> Result<(), St
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::process_main("floe-slam", args.stats.as_deref(), |shutdown, stats| {
+    floe_runtime::process_main("floe-slam", args.stats.as_deref(), |shutdown, stats| {
         run(&args, shutdown, stats)
     })
 }

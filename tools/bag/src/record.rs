@@ -15,10 +15,10 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use clap::Parser;
+use floe_runtime::Shutdown;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 use serde_json::{Value, json};
-use shared_types::runtime::Shutdown;
 use shared_types::{Namespace, Pose2D, ServicePath, Topic, monotonic_ns};
 
 use floe_bag::{MESSAGE_ENCODING, SCHEMA_ENCODING, TF_TOPIC, channel_spec, message_json};
@@ -70,7 +70,9 @@ struct Channel {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::tool_main("floe record", |shutdown| run(&args, shutdown))
+    floe_runtime::tool_main("floe record", |shutdown| {
+        run(&args, shutdown).map_err(anyhow::Error::msg)
+    })
 }
 
 fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {

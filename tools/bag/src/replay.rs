@@ -13,9 +13,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
+use floe_runtime::Shutdown;
 use mcap::read::Options;
 use serde_json::{Value, json};
-use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Namespace, Publisher, ServicePath, Topic, monotonic_ns};
 
 use floe_topic::codec::{self, Codec, CodecVisitor};
@@ -88,7 +88,9 @@ impl CodecVisitor for Open<'_> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::tool_main("floe replay", |shutdown| run(&args, shutdown))
+    floe_runtime::tool_main("floe replay", |shutdown| {
+        run(&args, shutdown).map_err(anyhow::Error::msg)
+    })
 }
 
 struct Msg {

@@ -310,7 +310,7 @@ pub fn run_trainer(
     threads: usize,
     episodes: u32,
     tmp: &crate::procs::TempDir,
-    stop: &shared_types::runtime::Shutdown,
+    stop: &floe_runtime::Shutdown,
 ) -> Result<TrainerRun, String> {
     use std::io::Read;
     let out = tmp.path(&format!("dqn-{threads}.floepol"));
@@ -365,7 +365,7 @@ pub fn train_figures(
     b: &Budget,
     trainer: Option<&std::path::Path>,
     tmp: &crate::procs::TempDir,
-    stop: &shared_types::runtime::Shutdown,
+    stop: &floe_runtime::Shutdown,
 ) -> Result<TrainFigures, String> {
     let env1 = env_steps_per_s(1, b.train_seconds)?;
     let env2 = env_steps_per_s(2, b.train_seconds)?;

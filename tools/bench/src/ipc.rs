@@ -10,7 +10,7 @@
 //!
 //! - `floe`: `shared_types::FloeNode` ports exactly as the floe processes use them:
 //!   `Publisher::publish_with` (loan, zero, fill, send, notify) and `Subscriber::receive`
-//!   woken by `runtime::Waiter` (event: the topic's listener; poll: yield between polls).
+//!   woken by `shared_types::Waiter` (event: the topic's listener; poll: yield between polls).
 //!   Ping on topic `scan` (or `grid`) of one namespace, pong on the same topic of another.
 //! - `iceoryx2`: the same sample types and QoS through iceoryx2 directly: `loan_uninit`,
 //!   write, `send`; in event mode also `notify` on an event service, the receiver sleeping on
@@ -28,6 +28,7 @@ use std::process::Stdio;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_runtime::Shutdown;
 use serde::Serialize;
 use shared_types::iceoryx2::port::listener::{Listener as IoxListener, ListenerWaitError};
 use shared_types::iceoryx2::port::notifier::Notifier;
@@ -37,11 +38,11 @@ use shared_types::iceoryx2::prelude::{
     LogLevel, Node, NodeBuilder, NodeName, PlacementDefault, ServiceName, SignalHandlingMode,
     ZeroCopySend, set_log_level,
 };
-use shared_types::runtime::{Shutdown, WaitMode, Waiter};
 use shared_types::{
     FloeNode, Header, Ipc, LaserScan, Namespace, OccupancyGrid, Publisher, ServicePath, Subscriber,
     Topic, TopicSample, floe_config, qos,
 };
+use shared_types::{WaitMode, Waiter};
 
 use crate::cli::Budget;
 use crate::procs::{self, Proc, TempDir};
@@ -264,15 +265,14 @@ struct FloeEnd<T: Pod> {
 }
 
 fn floe_end<T: Pod>(rx: ServicePath, tx: ServicePath, mode: Mode, read: bool) -> Res<FloeEnd<T>> {
-    let e = |e: shared_types::IpcError| e.to_string();
+    let e = |e: &dyn std::error::Error| e.to_string();
     let node = FloeNode::builder("floe-bench")
         .namespace(rx.ns)
-        .signal_handling(SignalHandlingMode::Disabled)
         .create()
-        .map_err(e)?;
-    let sub = node.subscriber_at::<T>(rx).map_err(e)?;
-    let listener = node.listener_at(rx).map_err(e)?;
-    let publisher = node.publisher_at::<T>(tx).map_err(e)?;
+        .map_err(|x| e(&x))?;
+    let sub = node.subscriber_at::<T>(rx).map_err(|x| e(&x))?;
+    let listener = node.listener_at(rx).map_err(|x| e(&x))?;
+    let publisher = node.publisher_at::<T>(tx).map_err(|x| e(&x))?;
     let wait = match mode {
         Mode::Poll => WaitMode::BusyPoll,
         Mode::Event => WaitMode::Event,
@@ -415,7 +415,7 @@ impl<T: Pod> Endpoint for RawEnd<T> {
                     |_| (),
                     (until - now)
                         .min(Duration::from_millis(50))
-                        .max(shared_types::ipc::MIN_TIMED_WAIT),
+                        .max(shared_types::MIN_TIMED_WAIT),
                 ) {
                     Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(format!("wait: {e}")),
@@ -854,7 +854,7 @@ pub fn echo_main(args: &[String], stop: &Shutdown) -> Res<()> {
         "noread" => false,
         _ => return Err(format!("expected read or noread, got {r:?}")),
     };
-    if std::env::var_os(shared_types::ipc::LOG_LEVEL_ENV).is_none() {
+    if std::env::var_os(shared_types::LOG_LEVEL_ENV).is_none() {
         set_log_level(LogLevel::Warn);
     }
     let case = Case {

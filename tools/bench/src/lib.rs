@@ -22,7 +22,7 @@ pub mod stats;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use shared_types::runtime::Shutdown;
+use floe_runtime::Shutdown;
 
 use crate::cli::{Args, Budget, Section};
 use crate::ipc::{IpcRow, Mode, Rounds};

@@ -1,7 +1,6 @@
 //! The machine a report was measured on.
 
 use std::process::Command;
-use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
 
@@ -80,9 +79,6 @@ fn git(args: &[&str]) -> Option<String> {
 
 impl Machine {
     pub fn detect() -> Self {
-        let secs = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         let commit = git(&["rev-parse", "--short", "HEAD"]);
         let dirty = commit
             .as_ref()
@@ -101,7 +97,7 @@ impl Machine {
                 .unwrap_or_else(|| "unknown".into()),
             rustc: env!("FLOE_BENCH_RUSTC").to_string(),
             profile: env!("FLOE_BENCH_PROFILE").to_string(),
-            date_utc: shared_types::runtime::utc_rfc3339(secs),
+            date_utc: floe_runtime::now_utc_rfc3339(),
             hostname: read("/proc/sys/kernel/hostname")
                 .map(|s| s.trim().to_string())
                 .unwrap_or_default(),

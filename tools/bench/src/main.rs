@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use floe_bench::cli::Args;
 use floe_bench::{ipc, report};
-use shared_types::runtime::Shutdown;
+use floe_runtime::Shutdown;
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args_os()

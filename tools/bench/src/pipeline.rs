@@ -9,8 +9,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
-use shared_types::runtime::Shutdown;
+use floe_runtime::Shutdown;
+use serde::{Deserialize, Serialize};
+use shared_types::alloc_count::LoopReport;
 
 use crate::procs::{self, Proc, TempDir};
 
@@ -78,46 +79,47 @@ pub struct MemoryRow {
     pub rss_kib: Option<u64>,
     /// Every heap allocation per tick in the steady-state loop.
     pub allocs_per_tick: f64,
-    /// Beyond iceoryx2's share (the goal is zero; negative: fewer than iceoryx2's estimated
-    /// share, i.e. none of floe's own).
+    /// Measured: made outside iceoryx2 calls, i.e. floe's own (the goal is zero).
     pub floe_allocs_per_tick: f64,
-    /// iceoryx2 0.10's share: one per loaned sample, two per WaitSet wake-up.
+    /// Measured: made inside iceoryx2 calls.
     pub iceoryx2_allocs_per_tick: f64,
     pub ticks: u64,
     pub loans: u64,
+    pub waitset_wakeups: u64,
     /// Every heap allocation while counting.
     pub allocations: u64,
-    /// Allocations beyond iceoryx2's share, while counting.
-    pub floe_allocations: i64,
+    /// Made inside iceoryx2 calls, while counting.
+    pub iceoryx2_allocations: u64,
+    /// Made outside iceoryx2 calls (floe's own), while counting.
+    pub floe_allocations: u64,
 }
 
 impl MemoryRow {
-    /// Parses a `--stats` JSON object.
+    /// Parses a `--stats` JSON object ([`LoopReport`]).
     pub fn from_stats(v: &serde_json::Value) -> Result<Self, String> {
-        let f = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
-        let u = |k: &str| v.get(k).and_then(serde_json::Value::as_u64);
-        let process = v
-            .get("process")
-            .and_then(serde_json::Value::as_str)
-            .ok_or("stats without \"process\"")?
-            .to_string();
-        let ticks = u("ticks").ok_or_else(|| format!("{process}: stats without ticks"))?;
-        let per_tick = |n: f64| if ticks == 0 { 0.0 } else { n / ticks as f64 };
+        let s = LoopReport::deserialize(v).map_err(|e| {
+            let process = v.get("process").and_then(serde_json::Value::as_str);
+            format!("{}: bad stats: {e}", process.unwrap_or("?"))
+        })?;
+        let per_tick = |n: u64| {
+            if s.ticks == 0 {
+                0.0
+            } else {
+                n as f64 / s.ticks as f64
+            }
+        };
         Ok(Self {
-            rss_kib: u("rss_kib"),
-            allocs_per_tick: f("allocs_per_tick")
-                .ok_or_else(|| format!("{process}: stats without allocs_per_tick"))?,
-            floe_allocs_per_tick: f("floe_allocs_per_tick")
-                .ok_or_else(|| format!("{process}: stats without floe_allocs_per_tick"))?,
-            iceoryx2_allocs_per_tick: per_tick(f("iceoryx2_allocations").unwrap_or(0.0)),
-            loans: u("loans").unwrap_or(0),
-            allocations: u("allocations").unwrap_or(0),
-            floe_allocations: v
-                .get("floe_allocations")
-                .and_then(serde_json::Value::as_i64)
-                .unwrap_or(0),
-            ticks,
-            process,
+            rss_kib: s.rss_kib,
+            allocs_per_tick: per_tick(s.allocations),
+            floe_allocs_per_tick: s.outside_iceoryx2_per_tick,
+            iceoryx2_allocs_per_tick: s.inside_iceoryx2_per_tick,
+            ticks: s.ticks,
+            loans: s.loans,
+            waitset_wakeups: s.waitset_wakeups,
+            allocations: s.allocations,
+            iceoryx2_allocations: s.allocations_inside_iceoryx2,
+            floe_allocations: s.allocations_outside_iceoryx2,
+            process: s.process,
         })
     }
 }
@@ -436,16 +438,21 @@ mod tests {
         assert!(e2e_of(&serde_json::json!({"ticks": 3})).is_none());
 
         let s = serde_json::json!({
-            "process": "floe-slam", "ticks": 100, "allocations": 300, "loans": 300,
-            "waitset_wakeups": 0, "iceoryx2_allocations": 300, "floe_allocations": 0,
-            "allocs_per_tick": 3.0, "floe_allocs_per_tick": 0.0, "rss_kib": 5120
+            "process": "floe-slam", "ticks": 100, "missed": 0, "allocations": 300,
+            "allocations_inside_iceoryx2": 298, "allocations_outside_iceoryx2": 2,
+            "inside_iceoryx2_per_tick": 2.98, "outside_iceoryx2_per_tick": 0.02,
+            "loans": 300, "waitset_wakeups": 0, "rss_kib": 5120
         });
         let m = MemoryRow::from_stats(&s).unwrap();
         assert_eq!(m.process, "floe-slam");
         assert_eq!(m.rss_kib, Some(5120));
-        assert_eq!((m.allocs_per_tick, m.floe_allocs_per_tick), (3.0, 0.0));
-        assert_eq!(m.iceoryx2_allocs_per_tick, 3.0);
-        assert_eq!((m.allocations, m.floe_allocations), (300, 0));
+        assert_eq!((m.allocs_per_tick, m.floe_allocs_per_tick), (3.0, 0.02));
+        assert_eq!(m.iceoryx2_allocs_per_tick, 2.98);
+        assert_eq!(
+            (m.allocations, m.iceoryx2_allocations, m.floe_allocations),
+            (300, 298, 2),
+            "measured, not clamped"
+        );
         assert!(MemoryRow::from_stats(&serde_json::json!({"ticks": 1})).is_err());
     }
 }

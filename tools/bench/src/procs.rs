@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use shared_types::runtime::Shutdown;
+use floe_runtime::Shutdown;
 
 /// A started process, stopped on drop.
 #[derive(Debug)]

@@ -116,10 +116,10 @@ pub fn targets(r: &Report) -> Vec<Target> {
     for m in r.memory.as_deref().unwrap_or(&[]) {
         v.push(Target {
             name: format!("{}: floe's own allocations per tick", m.process),
-            value: Some(m.floe_allocs_per_tick.max(0.0)),
+            value: Some(m.floe_allocs_per_tick),
             unit: "/tick",
             goal: "= 0".into(),
-            met: Some(m.floe_allocs_per_tick <= 0.0),
+            met: Some(m.floe_allocations == 0),
         });
     }
     v
@@ -454,8 +454,8 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
                     .map_or("-".into(), |k| format!("{:.1} MiB", k as f64 / 1024.0)),
                 format!("{:.2}", r.allocs_per_tick),
                 format!("{:.2}", r.iceoryx2_allocs_per_tick),
-                format!("{:.4}", r.floe_allocs_per_tick.max(0.0)),
-                format!("{} in {} ticks", r.floe_allocations.max(0), r.ticks),
+                format!("{:.4}", r.floe_allocs_per_tick),
+                format!("{} in {} ticks", r.floe_allocations, r.ticks),
             ]
         })
         .collect();
@@ -464,7 +464,7 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
             "process",
             "resident",
             "allocs/tick",
-            "iceoryx2's",
+            "inside iceoryx2/tick",
             "floe's own/tick",
             "floe's own",
         ],
@@ -473,7 +473,7 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
     ));
     let _ = writeln!(
         out,
-        "  iceoryx2 0.10 allocates once per loaned sample and twice per WaitSet wake-up; floe's own = all - that share"
+        "  measured: each allocation counts as inside iceoryx2 (made during an iceoryx2 call) or floe's own (made anywhere else)"
     );
 }
 
@@ -725,7 +725,9 @@ mod tests {
                 iceoryx2_allocs_per_tick: 5.0,
                 ticks: 100,
                 loans: 500,
+                waitset_wakeups: 0,
                 allocations: 500,
+                iceoryx2_allocations: 500,
                 floe_allocations: 0,
             }]),
             ipc_costs: None,

@@ -10,7 +10,7 @@
 //! ```no_run
 //! use floe_launch::{launch_file, supervisor::{run, Options}};
 //! let plan = launch_file::load("stack.toml".as_ref(), &[]).unwrap();
-//! let report = run(&plan, &Options::default(), &shared_types::runtime::Shutdown::install(), &mut |_, _, _| {});
+//! let report = run(&plan, &Options::default(), &floe_runtime::Shutdown::install(), &mut |_, _, _| {});
 //! println!("{}", report.table());
 //! std::process::exit(report.exit_code());
 //! ```
@@ -20,9 +20,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
+use floe_runtime::Shutdown;
 use nix::sys::signal::{Signal, killpg};
 use nix::unistd::Pid;
-use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Namespace};
 
 use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
@@ -320,13 +320,9 @@ pub fn run(
 ) -> RunReport {
     let (tx, rx) = channel::<Line>();
     let node = if plan.processes.iter().any(|p| !p.ready_topics.is_empty()) {
-        Namespace::new(&plan.namespace).ok().and_then(|ns| {
-            FloeNode::builder("floe-launch")
-                .namespace(ns)
-                .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
-                .create()
-                .ok()
-        })
+        Namespace::new(&plan.namespace)
+            .ok()
+            .and_then(|ns| FloeNode::builder("floe-launch").namespace(ns).create().ok())
     } else {
         None
     };

@@ -13,8 +13,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_runtime::ClockMode;
 use serde::Serialize;
-use shared_types::runtime::ClockMode;
 use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, Pose2D, Topic};
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
@@ -218,11 +218,7 @@ impl StatusLine {
 }
 
 fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
-    let Ok(node) = FloeNode::builder("floe-up-status")
-        .namespace(ns)
-        .signal_handling(shared_types::iceoryx2::prelude::SignalHandlingMode::Disabled)
-        .create()
-    else {
+    let Ok(node) = FloeNode::builder("floe-up-status").namespace(ns).create() else {
         return;
     };
     let (Ok(episodes), Ok(truth), Ok(scans)) = (

@@ -4,7 +4,7 @@ use std::time::{Duration, Instant};
 
 use floe_launch::launch_file::parse;
 use floe_launch::supervisor::{ExitDesc, Options, RunOutcome, run};
-use shared_types::runtime::Shutdown;
+use floe_runtime::Shutdown;
 
 fn quiet() -> Options {
     Options {

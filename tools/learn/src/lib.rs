@@ -53,7 +53,7 @@ pub fn epsilon(start: f32, decay: f32, min: f32, episodes: u64) -> f32 {
 }
 
 /// The current UTC time as RFC 3339 (`2025-01-01T00:00:00Z`).
-pub use shared_types::runtime::now_utc_rfc3339 as now_rfc3339;
+pub use floe_runtime::now_utc_rfc3339 as now_rfc3339;
 
 #[cfg(test)]
 mod tests {

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, ValueEnum};
+use floe_runtime::Shutdown;
 use serde_json::json;
-use shared_types::runtime::Shutdown;
 use shared_types::{
     Action, FloeNode, Goal, Namespace, OccupancyGrid, Pose2D, ServicePath, Subscriber, Topic,
     TopicSample, TrajectoryOccupancy,
@@ -71,7 +71,9 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    shared_types::runtime::tool_main("floe map", |shutdown| run(&args, shutdown))
+    floe_runtime::tool_main("floe map", |shutdown| {
+        run(&args, shutdown).map_err(anyhow::Error::msg)
+    })
 }
 
 struct Taps {
@@ -94,7 +96,7 @@ fn open<T: TopicSample>(
 impl Taps {
     /// Takes the newest sample of every topic into the snapshot; whether a new grid came.
     fn update(&self, snap: &mut Option<Snapshot>, pending: &mut Pending) -> Result<(), String> {
-        let e = |e: shared_types::IpcError| e.to_string();
+        let e = |e: shared_types::ReceiveError| e.to_string();
         if let Some(g) = self.grid.latest().map_err(e)? {
             match snap {
                 Some(s) => *s.grid = *g,

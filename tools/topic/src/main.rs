@@ -4,11 +4,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
+use floe_runtime::Shutdown;
 use serde_json::{Value, json};
 use shared_types::iceoryx2::node::NodeView;
 use shared_types::iceoryx2::prelude::*;
 use shared_types::iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
-use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Ipc, Namespace, ServiceInfo, ServicePath, Topic, monotonic_ns, qos};
 
 use floe_topic::render::{field_names, hexdump, human, pick};

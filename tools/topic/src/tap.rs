@@ -1,7 +1,7 @@
 //! Taps: subscribers on topics chosen at run time that never disturb the stack.
 //!
-//! A tap is an ordinary iceoryx2 subscriber in one of the [`TAPS`](shared_types::TAPS) spare
-//! slots every topic keeps. Every topic has safe overflow, so a slow tap loses its *oldest*
+//! A tap is a subscriber in one of the [`TAPS`](shared_types::TAPS) spare slots every topic
+//! keeps, opened through [`shared_types::port::tap`] (the only code that opens iceoryx2 ports). Every topic has safe overflow, so a slow tap loses its *oldest*
 //! samples and never blocks or slows a publisher; the tap counts the loss from the gaps in
 //! `header.seq`. A tap opens no listener either (a listener would make every publisher send
 //! one more notification per sample): it polls, which costs the tap a little CPU and the
@@ -15,12 +15,9 @@
 use core::time::Duration;
 
 use serde_json::Value;
-use shared_types::iceoryx2::prelude::*;
-use shared_types::iceoryx2::service::marker::CustomPayloadMarker;
-use shared_types::iceoryx2::service::static_config::message_type_details::TypeDetail;
-use shared_types::iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
 use shared_types::{
-    FloeNode, Header, Ipc, IpcError, Namespace, ServiceInfo, ServicePath, Subscriber, Topic,
+    DiscoveryError, FloeNode, Header, Namespace, NodeCreateError, OpenError, ReceiveError,
+    ServiceInfo, ServicePath, Subscriber, TapOpenError, Topic,
 };
 
 use crate::codec::{self, Codec, CodecVisitor};
@@ -61,8 +58,12 @@ pub trait Tap {
 /// What can go wrong with a tap.
 #[derive(Debug)]
 pub enum TapError {
-    /// iceoryx2 failed.
-    Ipc(IpcError),
+    /// Listing the services failed.
+    Discovery(DiscoveryError),
+    /// A typed tap could not be opened.
+    Open(OpenError),
+    /// Receiving failed.
+    Receive(ReceiveError),
     /// The topic carries a type this build does not know (or another version of it).
     UnknownType {
         /// The topic.
@@ -80,24 +81,42 @@ pub enum TapError {
         path: ServicePath,
     },
     /// A raw tap could not be opened.
-    Raw {
-        /// The topic.
-        path: ServicePath,
-        /// What went wrong.
-        cause: String,
-    },
+    Raw(TapOpenError),
 }
 
-impl From<IpcError> for TapError {
-    fn from(e: IpcError) -> Self {
-        TapError::Ipc(e)
+impl From<DiscoveryError> for TapError {
+    fn from(e: DiscoveryError) -> Self {
+        TapError::Discovery(e)
+    }
+}
+
+impl From<OpenError> for TapError {
+    fn from(e: OpenError) -> Self {
+        TapError::Open(e)
+    }
+}
+
+impl From<ReceiveError> for TapError {
+    fn from(e: ReceiveError) -> Self {
+        TapError::Receive(e)
+    }
+}
+
+impl From<TapOpenError> for TapError {
+    fn from(e: TapOpenError) -> Self {
+        match e {
+            TapOpenError::NoSuchTopic { path } => TapError::NoSuchTopic { path },
+            e => TapError::Raw(e),
+        }
     }
 }
 
 impl std::fmt::Display for TapError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            TapError::Ipc(e) => write!(f, "{e}"),
+            TapError::Discovery(e) => write!(f, "{e}"),
+            TapError::Open(e) => write!(f, "{e}"),
+            TapError::Receive(e) => write!(f, "{e}"),
             TapError::UnknownType {
                 path,
                 found,
@@ -112,17 +131,28 @@ impl std::fmt::Display for TapError {
                 "topic {path} does not exist: nothing in namespace {} publishes or subscribes to it (is the stack running? try `floe topic list --all-ns`, or pass --wait)",
                 path.ns
             ),
-            TapError::Raw { path, cause } => {
-                write!(f, "cannot open a raw tap on topic {path}: {cause}")
-            }
+            TapError::Raw(e) => write!(f, "cannot open a raw tap: {e}"),
         }
     }
 }
 
-impl std::error::Error for TapError {}
+impl std::error::Error for TapError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            TapError::Discovery(e) => e.source(),
+            TapError::Open(e) => e.source(),
+            TapError::Receive(e) => e.source(),
+            TapError::Raw(e) => Some(e),
+            TapError::UnknownType { .. } | TapError::NoSuchTopic { .. } => None,
+        }
+    }
+}
 
 /// The service of `path` as it exists now, `None` if it does not exist.
-pub fn find_service(node: &FloeNode, path: ServicePath) -> Result<Option<ServiceInfo>, IpcError> {
+pub fn find_service(
+    node: &FloeNode,
+    path: ServicePath,
+) -> Result<Option<ServiceInfo>, DiscoveryError> {
     Ok(node
         .list_services(Some(&path.ns))?
         .into_iter()
@@ -154,9 +184,9 @@ impl<T: Codec> SampleView for Typed<'_, T> {
 impl<T: Codec> TypedTap<T> {
     /// Opens a subscriber on `path` (creating the service if nobody has yet, with the QoS
     /// table's settings, exactly as the stack's own processes would).
-    pub fn open(node: &FloeNode, path: ServicePath) -> Result<Self, IpcError> {
+    pub fn open(node: &FloeNode, path: ServicePath) -> Result<Self, OpenError> {
         Ok(Self {
-            sub: node.subscriber_at::<T>(path)?,
+            sub: node.tap::<T>(path)?,
         })
     }
 
@@ -198,7 +228,7 @@ struct OpenTyped<'a> {
 }
 
 impl CodecVisitor for OpenTyped<'_> {
-    type Output = Result<Box<dyn Tap>, IpcError>;
+    type Output = Result<Box<dyn Tap>, OpenError>;
     fn visit<T: Codec>(self, _: Topic) -> Self::Output {
         Ok(Box::new(TypedTap::<T>::open(self.node, self.path)?))
     }
@@ -229,7 +259,7 @@ pub fn open_typed(
     }
     match codec::visit(path.topic, OpenTyped { node, path }) {
         Ok(t) => Ok(t),
-        Err(IpcError::IncompatibleType { found, .. }) => Err(TapError::UnknownType {
+        Err(OpenError::IncompatibleType { found, .. }) => Err(TapError::UnknownType {
             path,
             found,
             size: 0,
@@ -239,35 +269,16 @@ pub fn open_typed(
     }
 }
 
-type RawSubscriber =
-    shared_types::iceoryx2::port::subscriber::Subscriber<Ipc, [CustomPayloadMarker], ()>;
-
 /// A tap that reads the payload bytes of any floe topic, whatever type it carries.
 pub struct RawTap {
-    path: ServicePath,
-    type_name: String,
-    size: usize,
-    sub: RawSubscriber,
-    last: Option<(u128, u64)>,
-    received: u64,
-    missed: u64,
+    tap: shared_types::RawTap,
 }
 
-struct RawView<'a>(&'a [u8]);
+struct RawView<'a>(&'a shared_types::RawSample);
 
 impl SampleView for RawView<'_> {
     fn header(&self) -> Header {
-        let word = |i: usize| {
-            self.0
-                .get(i * 8..i * 8 + 8)
-                .and_then(|b| b.try_into().ok())
-                .map_or(0, u64::from_ne_bytes)
-        };
-        Header {
-            seq: word(0),
-            stamp_ns: word(1),
-            origin_stamp_ns: word(2),
-        }
+        self.0.header()
     }
     fn json(&self) -> Option<Value> {
         None
@@ -284,115 +295,41 @@ impl RawTap {
     /// Opens a raw subscriber on the existing service of `path` with the payload type the
     /// service was created with.
     pub fn open(node: &FloeNode, path: ServicePath) -> Result<Self, TapError> {
-        let name = ServiceName::new(&path.to_string()).map_err(|e| TapError::Raw {
-            path,
-            cause: format!("{e:?}"),
-        })?;
-        let details = match Ipc::details(&name, node.config(), MessagingPattern::PublishSubscribe) {
-            Ok(Some(d)) => d,
-            Ok(None) => return Err(TapError::NoSuchTopic { path }),
-            Err(e) => {
-                return Err(TapError::Raw {
-                    path,
-                    cause: format!("{e:?}"),
-                });
-            }
-        };
-        let StaticPattern::PublishSubscribe(pubsub) = details.static_details.messaging_pattern()
-        else {
-            return Err(TapError::Raw {
-                path,
-                cause: "it is no publish-subscribe service".into(),
-            });
-        };
-        let payload: TypeDetail = pubsub.message_type_details().payload;
-        let type_name = payload.type_name().to_string();
-        let size = payload.size();
-        // SAFETY: the payload type details are the service's own, so the opened port reads
-        // exactly the memory layout the publishers write; the tap only ever looks at the
-        // bytes (`RawView`), never at a typed value.
-        let service = unsafe {
-            node.iox()
-                .service_builder(&name)
-                .publish_subscribe::<[CustomPayloadMarker]>()
-                .__internal_set_payload_type_details(&payload)
-        }
-        .open()
-        .map_err(|e| TapError::Raw {
-            path,
-            cause: format!("{e:?}"),
-        })?;
-        let sub = service
-            .subscriber_builder()
-            .create()
-            .map_err(|e| TapError::Raw {
-                path,
-                cause: format!("{e:?}"),
-            })?;
         Ok(Self {
-            path,
-            type_name,
-            size,
-            sub,
-            last: None,
-            received: 0,
-            missed: 0,
+            tap: node.raw_tap(path)?,
         })
     }
 }
 
 impl Tap for RawTap {
     fn path(&self) -> ServicePath {
-        self.path
+        self.tap.path()
     }
     fn type_name(&self) -> String {
-        self.type_name.clone()
+        self.tap.type_name().to_owned()
     }
     fn payload_size(&self) -> usize {
-        self.size
+        self.tap.payload_size()
     }
     fn drain(&mut self, sink: &mut dyn FnMut(&dyn SampleView)) -> Result<usize, TapError> {
         let mut n = 0;
-        loop {
-            let sample = self.sub.receive().map_err(|e| TapError::Raw {
-                path: self.path,
-                cause: format!("{e:?}"),
-            })?;
-            let Some(sample) = sample else { break };
-            let markers = sample.payload();
-            // SAFETY: `CustomPayloadMarker` is a one-byte `repr(C)` wrapper of `u8`; the
-            // slice covers the sample's payload bytes, valid while `sample` lives.
-            let bytes: &[u8] = unsafe {
-                core::slice::from_raw_parts(markers.as_ptr().cast::<u8>(), markers.len())
-            };
-            let view = RawView(bytes);
-            let origin = sample.origin().value();
-            let seq = view.header().seq;
-            if let Some((o, last)) = self.last
-                && o == origin
-                && last != 0
-                && seq > last
-            {
-                self.missed += seq - last - 1;
-            }
-            self.last = Some((origin, seq));
-            self.received += 1;
-            sink(&view);
+        while let Some(sample) = self.tap.receive()? {
+            sink(&RawView(&sample));
             n += 1;
         }
         Ok(n)
     }
     fn received(&self) -> u64 {
-        self.received
+        self.tap.received()
     }
     fn missed(&self) -> u64 {
-        self.missed
+        self.tap.missed()
     }
 }
 
 /// Every floe topic of `ns` that exists now (services of namespace `ns` whose topic name
 /// this build knows), sorted.
-pub fn existing_topics(node: &FloeNode, ns: &Namespace) -> Result<Vec<Topic>, IpcError> {
+pub fn existing_topics(node: &FloeNode, ns: &Namespace) -> Result<Vec<Topic>, DiscoveryError> {
     Ok(node
         .list_services(Some(ns))?
         .into_iter()
@@ -402,9 +339,6 @@ pub fn existing_topics(node: &FloeNode, ns: &Namespace) -> Result<Vec<Topic>, Ip
 
 /// The iceoryx2 node of a tap: no signal handlers (the tool installs its own), in-code
 /// configuration (works from any working directory).
-pub fn tap_node(name: &str, ns: Namespace) -> Result<FloeNode, IpcError> {
-    FloeNode::builder(name)
-        .namespace(ns)
-        .signal_handling(SignalHandlingMode::Disabled)
-        .create()
+pub fn tap_node(name: &str, ns: Namespace) -> Result<FloeNode, NodeCreateError> {
+    FloeNode::builder(name).namespace(ns).create()
 }

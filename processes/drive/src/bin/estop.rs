@@ -4,7 +4,6 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, ValueEnum};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
 use shared_types::{EStop, FloeNode, Header, Namespace, Topic, monotonic_ns};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -43,7 +42,6 @@ fn main() -> ExitCode {
         let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
         let node = FloeNode::builder("floe-estop")
             .namespace(ns)
-            .signal_handling(SignalHandlingMode::Disabled)
             .create()
             .map_err(|e| e.to_string())?;
         let publisher = node.publisher::<EStop>().map_err(|e| e.to_string())?;

@@ -78,7 +78,7 @@ fn main() -> ExitCode {
         );
         return ExitCode::SUCCESS;
     }
-    let shutdown = shared_types::runtime::Shutdown::install();
+    let shutdown = floe_runtime::Shutdown::install();
     let opts = supervisor::Options {
         color: !args.no_color && std::io::stderr().is_terminal(),
         ..supervisor::Options::default()

@@ -16,7 +16,7 @@ use clap::Parser;
 use floe_launch::supervisor::{self, Stream};
 use floe_launch::up::{self, UpOptions};
 use floe_launch::{DEFAULT_LAUNCH, launch_file};
-use shared_types::runtime::ClockMode;
+use floe_runtime::ClockMode;
 use sim::scenario::Scenario;
 
 #[derive(Parser, Debug)]
@@ -101,7 +101,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let shutdown = shared_types::runtime::Shutdown::install();
+    let shutdown = floe_runtime::Shutdown::install();
     let tty = std::io::stderr().is_terminal();
     let status = (!args.headless).then(|| up::StatusLine::start(ns, tty));
     let sup = supervisor::Options {

@@ -1,0 +1,30 @@
+//! What every floe process and tool `main` shares, beyond the sample contract: a shutdown
+//! flag set by SIGINT/SIGTERM ([`Shutdown`]), the `main` of a process ([`process_main`]) and of
+//! a tool ([`tool_main`]), the clock mode ([`ClockMode`]), and RFC 3339 stamps
+//! ([`utc_rfc3339`]).
+//!
+//! ```
+//! use floe_runtime::{ClockMode, Shutdown, utc_rfc3339};
+//! use std::time::{Duration, UNIX_EPOCH};
+//!
+//! assert_eq!("lockstep".parse::<ClockMode>().unwrap(), ClockMode::Lockstep);
+//! assert!("sometimes".parse::<ClockMode>().is_err());
+//!
+//! let stop = Shutdown::manual();
+//! assert!(!stop.requested());
+//! stop.request();
+//! assert!(stop.requested());
+//!
+//! let at = UNIX_EPOCH + Duration::from_secs(1_700_000_000);
+//! assert_eq!(utc_rfc3339(at), "2023-11-14T22:13:20Z");
+//! ```
+
+mod clock;
+mod main_fn;
+mod shutdown;
+mod stamp;
+
+pub use clock::{ClockMode, UnknownClockMode};
+pub use main_fn::{process_main, tool_main};
+pub use shutdown::Shutdown;
+pub use stamp::{now_utc_rfc3339, utc_rfc3339};
