@@ -1,18 +1,27 @@
 //! Harness for process-level tests: find (and if need be build) the floe binaries, start
-//! them in a namespace of their own, and stop every one of them when the guard drops,
-//! pass or fail.
+//! them in a namespace of their own with `floe_launch`'s [`Stack`] and [`Process`], and stop
+//! every one of them when the guard drops, pass or fail.
 //!
 //! ```no_run
-//! let mut stack = floe_tests::Processes::new("doc");
-//! stack.spawn("floe-drive", &["--scenario", "club-room"]);
-//! // ... the guard sends SIGINT, then SIGKILL, to everything it started
+//! // The four processes, one lockstep episode, typed summary and trajectory:
+//! let run = floe_tests::run_lockstep("club-room", 3, "dwa");
+//! assert_eq!(run.summary.ticks + 1, run.trajectory.len() as u64);
+//! // Any floe command, stopped (SIGINT, SIGTERM, SIGKILL) when `procs` drops:
+//! let mut procs = floe_tests::Processes::new("doc");
+//! procs.spawn("floe-drive", &["--scenario", "club-room"]);
 //! ```
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
+
+use floe_launch::process::{Escalation, Process, stop_all};
+use floe_launch::stack::{Node, Stack, StackBuilder};
+use floe_sim::EpisodeSummary;
+use floe_sim::trajectory::PoseRow;
 
 /// The workspace's target directory (the test binary lives in `target/<profile>/deps`).
 pub fn target_dir() -> PathBuf {
@@ -69,6 +78,15 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
+/// A [`Stack`] of the floe binaries of this build (built if need be), namespace tagged `tag`.
+pub fn stack(tag: &str) -> StackBuilder {
+    let dir = bin("floe-sim")
+        .parent()
+        .expect("the binaries' directory")
+        .to_path_buf();
+    Stack::builder(&format!("t-{tag}")).bin_dir(dir)
+}
+
 /// A namespace no other test (in this or another test process) uses.
 pub fn unique_ns(tag: &str) -> String {
     static N: AtomicU32 = AtomicU32::new(0);
@@ -80,38 +98,26 @@ pub fn unique_ns(tag: &str) -> String {
     )
 }
 
-/// A scratch directory, removed on drop.
-pub struct TempDir(pub PathBuf);
-
-impl TempDir {
-    pub fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("floe-{}", unique_ns(tag)));
-        std::fs::create_dir_all(&p).expect("temp dir");
-        Self(p)
-    }
-
-    pub fn path(&self, file: &str) -> PathBuf {
-        self.0.join(file)
-    }
+/// A scratch directory named after `tag`, removed when it drops.
+pub fn temp_dir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("floe-{tag}-"))
+        .tempdir()
+        .expect("a scratch directory")
 }
 
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// Processes started by a test; all stopped on drop.
+/// Floe commands started by a test (`floe up`, single processes); all stopped on drop
+/// (SIGINT in reverse start order, SIGTERM after 3 s, SIGKILL after 2 s more).
 pub struct Processes {
     pub ns: String,
-    children: Mutex<Vec<(String, Child)>>,
+    children: Vec<Process>,
 }
 
 impl Processes {
     pub fn new(tag: &str) -> Self {
         Self {
             ns: unique_ns(tag),
-            children: Mutex::new(Vec::new()),
+            children: Vec::new(),
         }
     }
 
@@ -134,7 +140,7 @@ impl Processes {
         )
     }
 
-    /// Starts `name` with `--ns <ns>` and `args`; stdout piped, stderr inherited.
+    /// Starts `name` with `--ns <ns>` and `args`; stdout captured, stderr inherited.
     pub fn spawn(&mut self, name: &str, args: &[&str]) -> u32 {
         let ns = self.ns.clone();
         let mut all = vec!["--ns", ns.as_str()];
@@ -142,81 +148,64 @@ impl Processes {
         self.spawn_plain(name, &all)
     }
 
-    /// Starts `name` with exactly `args` (no `--ns` added); stdout piped, stderr inherited.
+    /// Starts `name` with exactly `args` (no `--ns` added); stdout captured, stderr inherited.
     pub fn spawn_plain(&mut self, name: &str, args: &[&str]) -> u32 {
-        let child = Command::new(bin(name))
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        let mut child = Process::spawn(
+            name,
+            Command::new(bin(name))
+                .args(args)
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::inherit()),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        child.capture_stdout();
         let pid = child.id();
-        self.children
-            .lock()
-            .unwrap()
-            .push((name.to_string(), child));
+        self.children.push(child);
         pid
     }
 
     /// Waits for `name` to exit (up to `timeout`) and returns its exit code and stdout.
     pub fn wait_output(&mut self, name: &str, timeout: Duration) -> (Option<i32>, String) {
-        let mut children = self.children.lock().unwrap();
-        let i = children
+        let i = self
+            .children
             .iter()
-            .position(|(n, _)| n == name)
+            .position(|c| c.name() == name)
             .unwrap_or_else(|| panic!("{name} was not started"));
-        let (_, mut child) = children.remove(i);
-        drop(children);
-        let deadline = Instant::now() + timeout;
-        loop {
-            match child.try_wait() {
-                Ok(Some(_)) => break,
-                Ok(None) if Instant::now() < deadline => {
-                    std::thread::sleep(Duration::from_millis(10))
-                }
-                _ => {
-                    let _ = child.kill();
-                    let _ = child.wait();
-                    panic!("{name} did not exit within {timeout:?}");
-                }
-            }
+        let mut child = self.children.remove(i);
+        let exit = child
+            .wait_timeout(timeout, None)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .unwrap_or_else(|| panic!("{name} did not exit within {timeout:?}"));
+        let mut out = String::new();
+        for (_, line) in child.take_stdout_lines() {
+            out.push_str(&line);
+            out.push('\n');
         }
-        let out = child.wait_with_output().expect("child output");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stdout).into_owned(),
-        )
+        (exit.code(), out)
     }
 
-    /// SIGINT to everything still running (reverse start order), then SIGKILL after `grace`.
+    /// Stops everything still running (SIGINT in reverse start order, SIGTERM after
+    /// `grace`, SIGKILL 2 s later); each process's exit code (`None`: ended by a signal).
     pub fn stop_all(&mut self, grace: Duration) -> Vec<(String, Option<i32>)> {
-        let mut children = std::mem::take(&mut *self.children.lock().unwrap());
-        for (_, c) in children.iter().rev() {
-            signal(c.id(), "INT");
-        }
-        let deadline = Instant::now() + grace;
-        let mut codes = Vec::new();
-        for (name, c) in children.iter_mut() {
-            loop {
-                match c.try_wait() {
-                    Ok(Some(s)) => {
-                        codes.push((name.clone(), s.code()));
-                        break;
-                    }
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(5))
-                    }
-                    _ => {
-                        let _ = c.kill();
-                        let _ = c.wait();
-                        codes.push((name.clone(), None));
-                        break;
-                    }
-                }
-            }
-        }
-        codes
+        let mut children = std::mem::take(&mut self.children);
+        let mut procs: Vec<&mut Process> = children.iter_mut().collect();
+        let escalation = Escalation {
+            grace,
+            term_timeout: Duration::from_secs(2),
+        };
+        let stopped = stop_all(&mut procs, &escalation, &mut std::thread::sleep);
+        children
+            .iter()
+            .zip(stopped.exits)
+            .map(|(c, e)| (c.name().to_string(), e.and_then(|e| e.code())))
+            .collect()
+    }
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        self.stop_all(Duration::from_secs(3));
     }
 }
 
@@ -261,79 +250,61 @@ pub fn signal(pid: u32, sig: &str) {
         .status();
 }
 
-impl Drop for Processes {
-    fn drop(&mut self) {
-        self.stop_all(Duration::from_secs(3));
-    }
-}
-
-/// Parses the trajectory CSV `floe-sim --trajectory` writes.
-pub fn read_trajectory(path: &Path) -> Vec<(u32, u64, [f32; 3])> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].parse().unwrap(),
-                [
-                    f[2].parse().unwrap(),
-                    f[3].parse().unwrap(),
-                    f[4].parse().unwrap(),
-                ],
-            )
-        })
-        .collect()
+/// One lockstep episode of the four real processes.
+#[derive(Debug, Clone)]
+pub struct LockstepEpisode {
+    /// floe-sim's summary line.
+    pub summary: EpisodeSummary,
+    /// The ground-truth trajectory, one row per tick.
+    pub trajectory: Vec<PoseRow>,
+    /// The stack's namespace.
+    pub ns: String,
+    /// Each process's `--stats` object, by node name (`sim`, `drive`, `slam`, `policy`).
+    pub stats: HashMap<&'static str, serde_json::Value>,
 }
 
 /// Runs the four processes in lockstep for one episode of `scenario` with `seed` and
-/// `policy` in a fresh namespace, each with `--stats DIR/<p>.json`; returns floe-sim's
-/// summary line and its ground-truth trajectory (`DIR/trajectory.csv`).
-pub fn run_lockstep(
-    scenario: &str,
-    seed: u64,
-    policy: &str,
-    dir: &TempDir,
-) -> (serde_json::Value, Vec<(u32, u64, [f32; 3])>, String) {
-    let mut stack = Processes::new("lockstep");
-    let stats = |p: &str| dir.path(&format!("{p}.json")).display().to_string();
-    let (sd, ss, sp) = (stats("drive"), stats("slam"), stats("policy"));
-    stack.spawn("floe-drive", &["--scenario", scenario, "--stats", &sd]);
-    stack.spawn("floe-slam", &["--scenario", scenario, "--stats", &ss]);
-    stack.spawn(
-        "floe-policy",
-        &["--scenario", scenario, "--policy", policy, "--stats", &sp],
-    );
-    let traj = dir.path("trajectory.csv").display().to_string();
-    let st = stats("sim");
-    let seed = seed.to_string();
-    stack.spawn(
-        "floe-sim",
-        &[
-            "--scenario",
-            scenario,
-            "--clock",
-            "lockstep",
-            "--seed",
-            &seed,
-            "--trajectory",
-            &traj,
-            "--stats",
-            &st,
-        ],
-    );
-    let (code, out) = stack.wait_output("floe-sim", Duration::from_secs(180));
-    let codes = stack.stop_all(Duration::from_secs(5));
-    for (name, c) in codes {
-        assert_eq!(c, Some(0), "{name} did not exit cleanly on SIGINT");
+/// `policy` in a fresh namespace, each with `--stats`; every process must exit 0 on SIGINT
+/// and leave no iceoryx2 service behind.
+pub fn run_lockstep(scenario: &str, seed: u64, policy: &str) -> LockstepEpisode {
+    let mut stack = stack("lockstep")
+        .scenario(scenario)
+        .policy(policy)
+        .stats(true)
+        .sim_timeout(Duration::from_secs(180))
+        .start()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let run = stack
+        .run_lockstep(seed, 1)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stop = stack.stop();
+    for (node, exit) in &stop.exits {
+        assert_eq!(
+            exit.and_then(|e| e.code()),
+            Some(0),
+            "{node} did not exit cleanly on SIGINT"
+        );
     }
-    assert!(matches!(code, Some(0) | Some(3)), "floe-sim exit {code:?}");
-    let line = out.lines().last().expect("floe-sim printed its summary");
-    let summary: serde_json::Value = serde_json::from_str(line).expect("summary is JSON");
-    (
-        summary,
-        read_trajectory(&dir.0.join("trajectory.csv")),
-        stack.ns.clone(),
-    )
+    assert!(
+        stop.leftover_services.is_empty(),
+        "services left behind: {:?}",
+        stop.leftover_services
+    );
+    let stats = Node::ALL
+        .iter()
+        .map(|n| {
+            let path = stack.stats_path(*n);
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let v =
+                serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            (n.name(), v)
+        })
+        .collect();
+    LockstepEpisode {
+        summary: run.summary().clone(),
+        trajectory: run.trajectory,
+        ns: stack.namespace().to_string(),
+        stats,
+    }
 }

@@ -3,7 +3,7 @@
 
 use floe_policy::file::{LoadedPolicy, PolicyFile, TrainingInfo};
 use floe_policy::mlp::Mlp;
-use floe_tests::{Processes, TempDir, unique_ns};
+use floe_tests::{Processes, temp_dir, unique_ns};
 
 /// Runs `floe ARGS`, expects exit 1 (or 2 for flags clap refuses) and one stderr line
 /// containing every needle.
@@ -45,7 +45,7 @@ fn valid_policy_bytes() -> Vec<u8> {
 
 #[test]
 fn malformed_scenario_files_are_refused_by_every_command() {
-    let dir = TempDir::new("scn");
+    let dir = temp_dir("scn");
     let cases = [
         (
             "types.toml",
@@ -76,7 +76,7 @@ fn malformed_scenario_files_are_refused_by_every_command() {
     ];
     let ns = unique_ns("scn");
     for (file, text, needle) in cases {
-        let f = dir.path(file);
+        let f = dir.path().join(file);
         std::fs::write(&f, text).unwrap();
         let path = f.to_str().unwrap();
         refused(&["scenario", "check", path], &[file, needle]);
@@ -98,7 +98,7 @@ fn malformed_scenario_files_are_refused_by_every_command() {
 
 #[test]
 fn malformed_policy_files_are_refused() {
-    let dir = TempDir::new("pol");
+    let dir = temp_dir("pol");
     let good = valid_policy_bytes();
     let mut wrong_layout = good.clone();
     let at = wrong_layout
@@ -131,7 +131,7 @@ fn malformed_policy_files_are_refused() {
     ];
     let ns = unique_ns("pol");
     for (file, bytes, needle) in cases {
-        let f = dir.path(file);
+        let f = dir.path().join(file);
         std::fs::write(&f, &bytes).unwrap();
         let path = f.to_str().unwrap();
         refused(&["policy", "--ns", &ns, "--policy", path], &[file]);

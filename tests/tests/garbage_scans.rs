@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use floe_drive::{Drive, DriveConfig};
 use floe_slam::{Slam, SlamConfig};
-use floe_tests::{Processes, wait_until};
+use floe_tests::wait_until;
 use proptest::prelude::*;
 use shared_types::iceoryx2::prelude::SignalHandlingMode;
 use shared_types::{
@@ -55,12 +55,12 @@ proptest! {
 
 #[test]
 fn garbage_scans_into_the_running_processes_never_reach_the_wheels() {
-    let mut stack = Processes::new("garbage");
-    stack.spawn("floe-drive", &[]);
-    stack.spawn("floe-slam", &[]);
-    stack.spawn("floe-policy", &["--policy", "dwa"]);
+    let stack = floe_tests::stack("garbage")
+        .policy("dwa")
+        .start()
+        .unwrap_or_else(|e| panic!("{e}"));
     let node = FloeNode::builder("test-fake-sim")
-        .namespace(Namespace::new(&stack.ns).unwrap())
+        .namespace(Namespace::new(stack.namespace()).unwrap())
         .signal_handling(SignalHandlingMode::Disabled)
         .create()
         .unwrap();

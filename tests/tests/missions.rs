@@ -4,17 +4,18 @@
 //! wheels slip, encoder odometry drifts, and SLAM-lite's scan matching keeps the pose.
 
 use floe_pipeline::{InProcessStack, StackOptions};
-use floe_tests::TempDir;
+use sim::episode::Outcome;
 use sim::scenario::Scenario;
 
 fn mission(scenario: &str, seed: u64) {
-    let dir = TempDir::new("mission");
-    let (summary, traj, _) = floe_tests::run_lockstep(scenario, seed, "dqn", &dir);
+    let ep = floe_tests::run_lockstep(scenario, seed, "dqn");
+    let (summary, traj) = (&ep.summary, &ep.trajectory);
     assert_eq!(
-        summary["outcome"], "goal",
-        "{scenario} seed {seed}: {summary}"
+        summary.outcome,
+        Outcome::Goal,
+        "{scenario} seed {seed}: {summary:?}"
     );
-    assert!(summary["min_clearance_m"].as_f64().unwrap() > 0.0);
+    assert!(summary.min_clearance_m > 0.0);
     let stack = InProcessStack::new(
         Scenario::load(scenario).unwrap(),
         floe_policy::load_policy("dqn").unwrap(),
@@ -23,8 +24,7 @@ fn mission(scenario: &str, seed: u64) {
     .unwrap();
     let run = stack.run_episode(seed, 0);
     assert_eq!(
-        summary["path_length_m"].as_f64().unwrap(),
-        run.summary.path_length_m,
+        summary.path_length_m, run.summary.path_length_m,
         "{scenario}"
     );
     assert_eq!(traj.len(), run.trajectory.len(), "{scenario}");

@@ -2,26 +2,22 @@
 
 use std::time::{Duration, Instant};
 
+use floe_launch::stack::{Node, Stack};
 use floe_tests::Processes;
 use shared_types::iceoryx2::prelude::SignalHandlingMode;
+use shared_types::runtime::ClockMode;
 use shared_types::{FloeNode, Namespace, WheelCommand};
 
-fn start_realtime(tag: &str) -> Processes {
-    let mut stack = Processes::new(tag);
-    stack.spawn("floe-drive", &[]);
-    stack.spawn("floe-slam", &[]);
-    stack.spawn("floe-policy", &["--policy", "dwa"]);
-    stack.spawn(
-        "floe-sim",
-        &[
-            "--clock",
-            "realtime",
-            "--speed",
-            "4",
-            "--max-sim-seconds",
-            "200",
-        ],
-    );
+fn start_realtime(tag: &str) -> Stack {
+    let mut stack = floe_tests::stack(tag)
+        .policy("dwa")
+        .trajectory(false)
+        .args(Node::Sim, ["--speed", "4", "--max-sim-seconds", "200"])
+        .start()
+        .unwrap_or_else(|e| panic!("{e}"));
+    stack
+        .start_sim(ClockMode::Realtime, 0, 1)
+        .unwrap_or_else(|e| panic!("{e}"));
     stack
 }
 
@@ -55,7 +51,7 @@ fn wait_cmd(
 #[test]
 fn an_estop_holds_the_wheels_at_zero_until_released() {
     let stack = start_realtime("estop");
-    let node = tap(&stack.ns);
+    let node = tap(stack.namespace());
     let cmds = node.subscriber::<WheelCommand>().unwrap();
     wait_cmd(&cmds, Duration::from_secs(20), "moving", |c| {
         c.left_rad_s.abs() + c.right_rad_s.abs() > 1.0
@@ -63,7 +59,7 @@ fn an_estop_holds_the_wheels_at_zero_until_released() {
 
     let (code, _, err) = Processes::run_to_end(
         "floe-estop",
-        &["on", "--ns", &stack.ns, "--hold", "0.3"],
+        &["on", "--ns", stack.namespace(), "--hold", "0.3"],
         &[],
     );
     assert_eq!(code, Some(0), "{err}");
@@ -96,7 +92,7 @@ fn an_estop_holds_the_wheels_at_zero_until_released() {
 
     let (code, _, err) = Processes::run_to_end(
         "floe-estop",
-        &["off", "--ns", &stack.ns, "--hold", "0.3"],
+        &["off", "--ns", stack.namespace(), "--hold", "0.3"],
         &[],
     );
     assert_eq!(code, Some(0), "{err}");

@@ -4,8 +4,9 @@
 
 use std::time::{Duration, Instant};
 
-use floe_tests::{Processes, TempDir};
+use floe_launch::stack::Node;
 use shared_types::iceoryx2::prelude::SignalHandlingMode;
+use shared_types::runtime::ClockMode;
 
 fn rss_kib(pid: u32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -23,37 +24,26 @@ fn soak_200k_lockstep_ticks_on_random_worlds() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(200_000);
-    let dir = TempDir::new("soak");
-    let mut stack = Processes::new("soak");
-    let stat = |p: &str| dir.path(&format!("{p}.json")).display().to_string();
+    let mut stack = floe_tests::stack("soak")
+        .scenario("random")
+        .stats(true)
+        .trajectory(false)
+        .sim_timeout(Duration::from_secs(60))
+        .args(
+            Node::Sim,
+            ["--max-total-ticks".to_string(), total.to_string()],
+        )
+        .start()
+        .unwrap_or_else(|e| panic!("{e}"));
     let names = ["drive", "slam", "policy", "sim"];
-    let mut pids = Vec::new();
-    for p in &names[..3] {
-        let s = stat(p);
-        pids.push(stack.spawn(
-            &format!("floe-{p}"),
-            &["--scenario", "random", "--stats", &s],
-        ));
-    }
-    let (s, total_s) = (stat("sim"), total.to_string());
     let started = Instant::now();
-    pids.push(stack.spawn(
-        "floe-sim",
-        &[
-            "--scenario",
-            "random",
-            "--clock",
-            "lockstep",
-            "--seed",
-            "100",
-            "--episodes",
-            "1000000",
-            "--max-total-ticks",
-            &total_s,
-            "--stats",
-            &s,
-        ],
-    ));
+    stack
+        .start_sim(ClockMode::Lockstep, 100, 1_000_000)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let pids: Vec<u32> = Node::ALL
+        .iter()
+        .map(|n| stack.pid(*n).expect("running"))
+        .collect();
 
     // Resident memory of each process, sampled once a second after a 5 s warm-up.
     let mut samples: Vec<Vec<u64>> = vec![Vec::new(); 4];
@@ -71,29 +61,27 @@ fn soak_200k_lockstep_ticks_on_random_worlds() {
             }
         }
     }
-    let (code, out) = stack.wait_output("floe-sim", Duration::from_secs(60));
+    let run = stack.wait_sim().unwrap_or_else(|e| panic!("{e}"));
     let wall = started.elapsed().as_secs_f64();
+    let code = run.exit.code();
     assert!(matches!(code, Some(0) | Some(3)), "floe-sim exit {code:?}");
-    let episodes = out.lines().count();
-    for (name, c) in stack.stop_all(Duration::from_secs(5)) {
-        assert_eq!(c, Some(0), "{name} did not stop cleanly");
+    let episodes = run.episodes.len();
+    for (node, c) in stack.stop().exits {
+        assert_eq!(
+            c.and_then(|c| c.code()),
+            Some(0),
+            "{node} did not stop cleanly"
+        );
     }
 
-    let ticks: u64 = out
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["ticks"]
-                .as_u64()
-                .unwrap()
-        })
-        .sum();
+    let ticks: u64 = run.episodes.iter().map(|e| e.summary.ticks).sum();
     assert!(ticks >= total, "{ticks} ticks simulated");
     eprintln!(
         "soak: {ticks} ticks, {episodes} episodes in {wall:.1} s: {:.0} ticks/s (debug build)",
         ticks as f64 / wall
     );
     for (k, name) in names.iter().enumerate() {
-        let text = std::fs::read_to_string(dir.path(&format!("{name}.json"))).unwrap();
+        let text = std::fs::read_to_string(stack.stats_path(Node::ALL[k])).unwrap();
         let st: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert_eq!(st["missed"], 0, "{name}: sequence gaps: {st}");
         assert!(
@@ -111,7 +99,7 @@ fn soak_200k_lockstep_ticks_on_random_worlds() {
     }
     // Nothing of this namespace is left in iceoryx2.
     let node = shared_types::FloeNode::builder("soak-check")
-        .namespace(shared_types::Namespace::new(&stack.ns).unwrap())
+        .namespace(shared_types::Namespace::new(stack.namespace()).unwrap())
         .signal_handling(SignalHandlingMode::Disabled)
         .create()
         .unwrap();

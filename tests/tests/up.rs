@@ -1,12 +1,12 @@
 //! `floe up` and `floe launch` as a user runs them.
 
-use floe_tests::{Processes, TempDir, unique_ns};
+use floe_tests::{Processes, temp_dir, unique_ns};
 
 #[test]
 fn floe_up_lockstep_reaches_the_goal_on_paper_case1() {
-    let dir = TempDir::new("up");
+    let dir = temp_dir("up");
     let ns = unique_ns("up");
-    let png = dir.path("up.png").display().to_string();
+    let png = dir.path().join("up.png").display().to_string();
     let (code, out, err) = Processes::run_to_end(
         "floe",
         &[
@@ -45,8 +45,8 @@ fn floe_up_lockstep_reaches_the_goal_on_paper_case1() {
 fn the_default_launch_file_is_printable_and_checks() {
     let (code, text, _) = Processes::run_to_end("floe", &["launch", "--print-default"], &[]);
     assert_eq!(code, Some(0));
-    let dir = TempDir::new("launch");
-    let f = dir.path("default.toml");
+    let dir = temp_dir("launch");
+    let f = dir.path().join("default.toml");
     std::fs::write(&f, &text).unwrap();
     let (code, out, err) =
         Processes::run_to_end("floe", &["launch", "--check", f.to_str().unwrap()], &[]);
@@ -59,7 +59,7 @@ fn the_default_launch_file_is_printable_and_checks() {
 
 #[test]
 fn malformed_launch_files_give_one_clear_line_and_start_nothing() {
-    let dir = TempDir::new("bad");
+    let dir = temp_dir("bad");
     let cases = [
         (
             "unknown-key.toml",
@@ -79,13 +79,13 @@ fn malformed_launch_files_give_one_clear_line_and_start_nothing() {
         ("syntax.toml", "[[process]\nname = \"a\"\n", ":1:"),
     ];
     for (file, text, needle) in cases {
-        let marker = dir.path(&format!("{file}.started"));
+        let marker = dir.path().join(format!("{file}.started"));
         // Every case would also create the marker if anything were started.
         let text = format!(
             "{text}\n[[process]]\nname = \"marker\"\nbinary = \"sh\"\nargs = [\"-c\", \"touch {}\"]\n",
             marker.display()
         );
-        let f = dir.path(file);
+        let f = dir.path().join(file);
         std::fs::write(&f, text).unwrap();
         let (code, _, err) = Processes::run_to_end("floe", &["launch", f.to_str().unwrap()], &[]);
         assert_eq!(code, Some(1), "{file}: {err}");
@@ -102,9 +102,9 @@ fn malformed_launch_files_give_one_clear_line_and_start_nothing() {
 #[test]
 fn sigint_to_floe_launch_stops_every_child_within_the_grace_period() {
     use std::time::{Duration, Instant};
-    let dir = TempDir::new("sigint");
-    let pids = dir.path("pids");
-    let f = dir.path("stack.toml");
+    let dir = temp_dir("sigint");
+    let pids = dir.path().join("pids");
+    let f = dir.path().join("stack.toml");
     std::fs::write(
         &f,
         format!(

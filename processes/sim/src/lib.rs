@@ -16,8 +16,14 @@
 //! assert_eq!(scan.ranges.len(), 360);
 //! ```
 
+pub mod summary;
+pub mod trajectory;
+
+pub use summary::{EpisodeSummary, LatencySummary};
+/// One trajectory row (the name `floe-sim`'s main uses): [`trajectory::write_row`].
+pub use trajectory::write_row as write_pose_row;
+
 use hdrhistogram::Histogram;
-use serde::Serialize;
 use shared_types::{EpisodeState, EpisodeStatus, Goal, Header, LaserScan, Pose2D, WheelTicks};
 use sim::episode::{EpisodeTracker, Outcome};
 use sim::lidar::{ANGLE_INCREMENT, ANGLE_MIN};
@@ -40,14 +46,6 @@ impl Default for Latency {
     fn default() -> Self {
         Self::new()
     }
-}
-
-/// p50 / p99 / max of the end-to-end latency, microseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LatencySummary {
-    pub p50: f64,
-    pub p99: f64,
-    pub max: f64,
 }
 
 impl Latency {
@@ -102,22 +100,6 @@ pub struct SimCore {
 /// The scenario name that asks for a new random world every episode (episode k's world
 /// is `random:<seed + k>`).
 pub const RANDOM_PER_EPISODE: &str = "random";
-
-/// The JSON line `floe-sim` prints when an episode ends.
-#[derive(Debug, Clone, Serialize)]
-pub struct EpisodeSummary {
-    pub scenario: String,
-    pub episode: u32,
-    pub seed: u64,
-    pub outcome: &'static str,
-    pub path_length_m: f64,
-    pub sim_time_s: f64,
-    pub ticks: u64,
-    pub min_clearance_m: f64,
-    pub final_distance_to_goal_m: f64,
-    pub e2e_latency_us: LatencySummary,
-    pub e2e_samples: u64,
-}
 
 fn state_of(outcome: Outcome) -> EpisodeState {
     match outcome {
@@ -237,7 +219,7 @@ impl SimCore {
             scenario: self.world.scenario().name.clone(),
             episode: self.episode,
             seed: self.seed(),
-            outcome: self.tracker.outcome.as_str(),
+            outcome: self.tracker.outcome,
             path_length_m: self.tracker.path_length_m,
             sim_time_s: self.world.sim_time(),
             ticks: self.world.tick(),
@@ -262,22 +244,6 @@ impl SimCore {
         let scan = Header::at(stamp_ns);
         (scan, Header::caused_by(stamp_ns, &scan))
     }
-}
-
-/// One CSV row of the ground-truth trajectory: `episode,tick,x,y,theta`, each float in
-/// Rust's shortest round-trip form, so parsing it back gives the same bits. Formatting
-/// floats into a buffered writer allocates nothing.
-pub fn write_pose_row(w: &mut impl std::io::Write, core: &SimCore) {
-    let p = core.world().pose();
-    let _ = writeln!(
-        w,
-        "{},{},{:?},{:?},{:?}",
-        core.episode(),
-        core.world().tick(),
-        p.x,
-        p.y,
-        p.theta
-    );
 }
 
 #[cfg(test)]
@@ -317,7 +283,7 @@ mod tests {
         assert!((st.sim_time_s - 2.0).abs() < 1e-9, "{}", st.sim_time_s);
         assert!(st.path_length_m > 0.2);
         let sum = core.summary(&lat);
-        assert_eq!(sum.outcome, "running");
+        assert_eq!(sum.outcome, Outcome::Running);
         assert!(
             (sum.e2e_latency_us.p50 - 50.0).abs() < 0.1,
             "{:?}",

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use floe_tests::{Processes, TempDir, signal, unique_ns};
+use floe_tests::{Processes, signal, temp_dir, unique_ns};
 use serde_json::Value;
 use shared_types::{FloeNode, LaserScan, Namespace};
 
@@ -156,12 +156,12 @@ fn record_read_back_and_replay() {
     let stack = start_stack("bag");
     let ns = stack.ns.clone();
     wait_for_scans(&ns);
-    let dir = TempDir::new("bag");
-    let f1 = dir.path("run.mcap");
+    let dir = temp_dir("bag");
+    let f1 = dir.path().join("run.mcap");
     let f1s = f1.display().to_string();
 
     // a recorder killed outright still leaves a readable file (chunks are closed every second)
-    let killed = dir.path("killed.mcap");
+    let killed = dir.path().join("killed.mcap");
     let mut k = Bg::spawn(
         RECORD,
         &[
@@ -273,7 +273,7 @@ fn record_read_back_and_replay() {
 
     // replay into a fresh namespace, recorded again there: the same samples
     let fresh = unique_ns("fresh");
-    let f2 = dir.path("again.mcap");
+    let f2 = dir.path().join("again.mcap");
     let mut again = Bg::spawn(
         RECORD,
         &[
@@ -352,12 +352,12 @@ fn record_read_back_and_replay() {
 
 #[test]
 fn bad_input_is_one_clear_line() {
-    let dir = TempDir::new("badbag");
-    let garbage = dir.path("garbage.mcap");
+    let dir = temp_dir("badbag");
+    let garbage = dir.path().join("garbage.mcap");
     std::fs::write(&garbage, b"\x89MCAP0\r\n this is not mcap").unwrap();
     let g = garbage.display().to_string();
     let ns = unique_ns("bad");
-    let out = dir.path("x.mcap").display().to_string();
+    let out = dir.path().join("x.mcap").display().to_string();
     for (bin, args, want) in [
         (REPLAY, vec![g.as_str(), "--ns", &ns], "no floe messages"),
         (
@@ -381,7 +381,7 @@ fn bad_input_is_one_clear_line() {
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!e.contains("panicked"), "{e}");
     }
-    let not_mcap = dir.path("text.mcap");
+    let not_mcap = dir.path().join("text.mcap");
     std::fs::write(&not_mcap, "hello").unwrap();
     let o = run(REPLAY, &[&not_mcap.display().to_string()]);
     assert!(text(&o.stderr).contains("not an MCAP file"));

@@ -313,8 +313,8 @@ pub fn run_trainer(
     stop: &shared_types::runtime::Shutdown,
 ) -> Result<TrainerRun, String> {
     use std::io::Read;
-    let out = tmp.path(&format!("dqn-{threads}.floepol"));
-    let err = tmp.path(&format!("train-{threads}.err"));
+    let out = tmp.path().join(format!("dqn-{threads}.floepol"));
+    let err = tmp.path().join(format!("train-{threads}.err"));
     let args = [
         "--algo".to_string(),
         "dqn".into(),

@@ -697,7 +697,7 @@ where
     }
 }
 
-fn peer_failed(st: std::process::ExitStatus, stderr: &Path) -> String {
+fn peer_failed(st: floe_launch::process::ExitDesc, stderr: &Path) -> String {
     format!(
         "the echo peer exited ({st}){}",
         procs::last_line(stderr).map_or(String::new(), |l| format!(": {l}"))
@@ -713,7 +713,7 @@ fn run_typed<T: Pod>(
 ) -> Res<Histogram<u64>> {
     let k = CASE_ID.fetch_add(1, Ordering::Relaxed);
     let tag = format!("{}-{k}", std::process::id());
-    let stderr = tmp.path(&format!("echo-{k}.err"));
+    let stderr = tmp.path().join(format!("echo-{k}.err"));
     let spawn =
         |a: &str, b: &str| procs::spawn(exe, echo_args(case, a, b), Stdio::null(), Some(&stderr));
     // The ports of this side exist before the peer starts; sockets listen before it connects.
@@ -732,7 +732,7 @@ fn run_typed<T: Pod>(
             (Box::new(ep), peer)
         }
         Transport::Uds => {
-            let path = tmp.path(&format!("uds-{k}.sock"));
+            let path = tmp.path().join(format!("uds-{k}.sock"));
             let listener = UnixListener::bind(&path)
                 .map_err(|e| format!("cannot bind {}: {e}", path.display()))?;
             listener

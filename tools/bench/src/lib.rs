@@ -28,7 +28,6 @@ use crate::cli::{Args, Budget, Section};
 use crate::ipc::{IpcRow, Mode, Rounds};
 use crate::machine::{CpuSnapshot, Machine};
 use crate::pipeline::Bins;
-use crate::procs::TempDir;
 use crate::report::{E2eModes, PipelineFigures, Report, SCHEMA};
 use crate::stats::fmt_us;
 
@@ -77,7 +76,7 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
     };
     // The DQN trainer is optional: without it the train figures fall back to Env::step.
     let trainer = procs::find_bin(&dir, "floe-train").ok();
-    let tmp = TempDir::new("run")?;
+    let tmp = procs::scratch_dir()?;
     if machine.profile != "release" {
         eprintln!(
             "floe bench: warning: this is a {} build; build release for figures worth quoting",
@@ -185,7 +184,7 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             for busy in [false, true] {
                 check(stop)?;
                 let name = if busy { "poll" } else { "event" };
-                let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, &tmp, stop)
+                let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, stop)
                     .map_err(|e| format!("pipeline lockstep ({name}): {e}"))?;
                 eprintln!(
                     "floe bench: pipeline lockstep {name} run {}/{}: {:.0} ticks/s ({} ticks in {:.2} s)",
@@ -212,7 +211,6 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
                 budget.realtime_sim_s,
                 budget.realtime_speed,
                 busy,
-                &tmp,
                 stop,
             )
             .map_err(|e| format!("pipeline realtime ({name}): {e}"))?;

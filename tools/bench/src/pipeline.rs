@@ -1,18 +1,17 @@
 //! The four real processes (floe-sim, floe-drive, floe-slam, floe-policy) on `paper-case1`
-//! with the DWA policy: lockstep ticks per second, realtime end-to-end latency, and each
+//! with the shipped DQN: lockstep ticks per second, realtime end-to-end latency, and each
 //! process's resident memory and heap allocations per tick (from their `--stats` files).
+//! Each run is a `floe_launch` [`Stack`] of its own.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
-use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use floe_launch::stack::{EpisodeEnd, Node, Stack, Stderr};
+use floe_sim::EpisodeSummary;
 use serde::Serialize;
-use shared_types::runtime::Shutdown;
+use shared_types::runtime::{ClockMode, Shutdown};
 
-use crate::procs::{self, Proc, TempDir};
+use crate::procs;
 
 /// The scenario and policy every pipeline run uses: `floe up`'s defaults (the shipped DQN).
 pub const SCENARIO: &str = "paper-case1";
@@ -23,9 +22,10 @@ pub const POLICY: &str = "dqn";
 /// -(action)-> drive -(wheel_cmd)-> sim.
 pub const CHAIN_HOPS: u32 = 5;
 
-/// The four binaries.
+/// The four binaries (all in `dir`).
 #[derive(Debug, Clone)]
 pub struct Bins {
+    pub dir: PathBuf,
     pub sim: PathBuf,
     pub drive: PathBuf,
     pub slam: PathBuf,
@@ -35,6 +35,7 @@ pub struct Bins {
 impl Bins {
     pub fn find(dir: &Path) -> Result<Self, String> {
         Ok(Self {
+            dir: dir.to_path_buf(),
             sim: procs::find_bin(dir, "floe-sim")?,
             drive: procs::find_bin(dir, "floe-drive")?,
             slam: procs::find_bin(dir, "floe-slam")?,
@@ -124,150 +125,81 @@ impl MemoryRow {
 
 /// Ticks per second of the timed episodes: every episode but the first, over the wall time
 /// between the first episode's summary line and the last one's.
-pub fn lockstep_rate(lines: &[(Instant, serde_json::Value)]) -> Option<(f64, u64, f64)> {
-    let (first, rest) = lines.split_first()?;
+pub fn lockstep_rate(ends: &[EpisodeEnd]) -> Option<(f64, u64, f64)> {
+    let (first, rest) = ends.split_first()?;
     let last = rest.last()?;
-    let ticks: u64 = rest
-        .iter()
-        .filter_map(|(_, v)| v.get("ticks").and_then(serde_json::Value::as_u64))
-        .sum();
-    let secs = last.0.duration_since(first.0).as_secs_f64();
+    let ticks: u64 = rest.iter().map(|e| e.summary.ticks).sum();
+    let secs = last.at.duration_since(first.at).as_secs_f64();
     (secs > 0.0 && ticks > 0).then(|| (ticks as f64 / secs, ticks, secs))
 }
 
-/// The end-to-end latency of one summary line of floe-sim.
-pub fn e2e_of(v: &serde_json::Value) -> Option<E2e> {
-    let l = v.get("e2e_latency_us")?;
-    Some(E2e {
-        p50: l.get("p50")?.as_f64()?,
-        p99: l.get("p99")?.as_f64()?,
-        max: l.get("max")?.as_f64()?,
-        samples: v.get("e2e_samples")?.as_u64()?,
-        ticks: v.get("ticks")?.as_u64()?,
-    })
+impl E2e {
+    /// The end-to-end latency of one episode summary of floe-sim.
+    pub fn of(s: &EpisodeSummary) -> Self {
+        Self {
+            p50: s.e2e_latency_us.p50,
+            p99: s.e2e_latency_us.p99,
+            max: s.e2e_latency_us.max,
+            samples: s.e2e_samples,
+            ticks: s.ticks,
+        }
+    }
 }
 
 struct StackRun {
-    lines: Vec<(Instant, serde_json::Value)>,
+    ends: Vec<EpisodeEnd>,
     stats: Vec<serde_json::Value>,
 }
 
-static STACK_ID: AtomicU32 = AtomicU32::new(0);
-
-/// Starts drive, slam and policy, then the sim with `sim_args`; waits for the sim to finish,
-/// stops the others with SIGINT and reads everyone's stats.
+/// Starts drive, slam and policy, then the sim (`clock`, seed 0, `episodes`, `sim_args`);
+/// waits for the sim to finish, stops the others with SIGINT and reads everyone's stats.
 fn run_stack(
     bins: &Bins,
+    clock: ClockMode,
+    episodes: u32,
     sim_args: &[String],
     busy_poll: bool,
     timeout: Duration,
-    tmp: &TempDir,
     stop: &Shutdown,
 ) -> Result<StackRun, String> {
-    let k = STACK_ID.fetch_add(1, Ordering::Relaxed);
-    let ns = format!("bench-{}-stack{k}", std::process::id());
-    let stats = |p: &str| tmp.path(&format!("stack{k}-{p}.json"));
-    let errs = |p: &str| tmp.path(&format!("stack{k}-{p}.err"));
-    let common = |p: &str| {
-        let mut a = vec![
-            "--ns".to_string(),
-            ns.clone(),
-            "--scenario".into(),
-            SCENARIO.into(),
-            "--stats".into(),
-            stats(p).display().to_string(),
-        ];
-        if busy_poll {
-            a.push("--busy-poll".into());
-        }
-        a
-    };
-    let mut others: Vec<Proc> = Vec::new();
-    for (name, bin) in [
-        ("drive", &bins.drive),
-        ("slam", &bins.slam),
-        ("policy", &bins.policy),
-    ] {
-        let mut a = common(name);
-        if name == "policy" {
-            a.extend(["--policy".into(), POLICY.into()]);
-        }
-        others.push(procs::spawn(bin, a, Stdio::null(), Some(&errs(name)))?);
+    let mut stack = Stack::builder("bench")
+        .bin_dir(&bins.dir)
+        .scenario(SCENARIO)
+        .policy(POLICY)
+        .stats(true)
+        .busy_poll(busy_poll)
+        .trajectory(false)
+        .stderr(Stderr::Files)
+        .ready_timeout(Duration::from_secs(20))
+        .args(Node::Sim, ["--ready-timeout", "20"])
+        .args(Node::Sim, sim_args.iter().cloned())
+        .sim_timeout(timeout)
+        .escalation(floe_launch::process::Escalation {
+            grace: Duration::from_secs(5),
+            term_timeout: Duration::from_secs(1),
+        })
+        .interrupt(stop.clone())
+        .start()
+        .map_err(|e| e.to_string())?;
+    let run = stack
+        .run_episodes(clock, 0, episodes)
+        .map_err(|e| e.to_string())?;
+    let stopped = stack.stop();
+    if let Some(name) = stopped.escalated.first() {
+        return Err(format!("{name} did not exit within 5 s of SIGINT"));
     }
-    let mut a = common("sim");
-    a.extend(["--ready-timeout".into(), "20".into()]);
-    a.extend(sim_args.iter().cloned());
-    let mut sim = procs::spawn(&bins.sim, a, Stdio::piped(), Some(&errs("sim")))?;
-
-    let (tx, rx) = mpsc::channel();
-    let stdout = sim
-        .child_mut()
-        .and_then(|c| c.stdout.take())
-        .ok_or("floe-sim has no stdout")?;
-    let reader = std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { break };
-            if tx.send((Instant::now(), line)).is_err() {
-                break;
-            }
-        }
-    });
-
-    let deadline = Instant::now() + timeout;
-    let status = loop {
-        if let Some(s) = sim.wait_timeout(Duration::from_millis(5), Some(stop))? {
-            break s;
-        }
-        for (p, name) in others.iter_mut().zip(["drive", "slam", "policy"]) {
-            if let Ok(Some(s)) = p.wait_timeout(Duration::ZERO, None) {
-                return Err(format!(
-                    "floe-{name} exited early ({s}){}",
-                    procs::last_line(&errs(name)).map_or(String::new(), |l| format!(": {l}"))
-                ));
-            }
-        }
-        if Instant::now() > deadline {
-            return Err(format!(
-                "floe-sim did not finish within {} s",
-                timeout.as_secs()
-            ));
-        }
-    };
-    let _ = reader.join();
-    if !matches!(status.code(), Some(0) | Some(3)) {
-        return Err(format!(
-            "floe-sim failed ({status}){}",
-            procs::last_line(&errs("sim")).map_or(String::new(), |l| format!(": {l}"))
-        ));
-    }
-    for p in others.iter_mut().rev() {
-        p.signal(libc::SIGINT);
-    }
-    for (p, name) in others.iter_mut().zip(["drive", "slam", "policy"]) {
-        if p.wait_timeout(Duration::from_secs(5), None)?.is_none() {
-            p.stop(Duration::from_secs(1));
-            return Err(format!("floe-{name} did not exit within 5 s of SIGINT"));
-        }
-    }
-    let mut lines = Vec::new();
-    for (t, l) in rx.try_iter() {
-        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&l) {
-            lines.push((t, v));
-        }
-    }
-    let mut all_stats = Vec::new();
-    for p in ["sim", "drive", "slam", "policy"] {
-        let path = stats(p);
+    let mut stats = Vec::new();
+    for node in [Node::Sim, Node::Drive, Node::Slam, Node::Policy] {
+        let path = stack.stats_path(node);
         let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("floe-{p} wrote no stats ({}: {e})", path.display()))?;
-        all_stats.push(
-            serde_json::from_str(&text)
-                .map_err(|e| format!("floe-{p}'s stats are not JSON: {e}"))?,
+            .map_err(|e| format!("{node} wrote no stats ({}: {e})", path.display()))?;
+        stats.push(
+            serde_json::from_str(&text).map_err(|e| format!("{node}'s stats are not JSON: {e}"))?,
         );
     }
     Ok(StackRun {
-        lines,
-        stats: all_stats,
+        ends: run.episodes,
+        stats,
     })
 }
 
@@ -276,32 +208,28 @@ pub fn lockstep(
     bins: &Bins,
     episodes: u32,
     busy_poll: bool,
-    tmp: &TempDir,
     stop: &Shutdown,
 ) -> Result<Lockstep, String> {
-    let args: Vec<String> = [
-        "--clock",
-        "lockstep",
-        "--seed",
-        "0",
-        "--episodes",
-        &episodes.to_string(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let run = run_stack(bins, &args, busy_poll, Duration::from_secs(300), tmp, stop)?;
-    let (ticks_per_s, timed_ticks, timed_s) = lockstep_rate(&run.lines).ok_or_else(|| {
+    let run = run_stack(
+        bins,
+        ClockMode::Lockstep,
+        episodes,
+        &[],
+        busy_poll,
+        Duration::from_secs(300),
+        stop,
+    )?;
+    let (ticks_per_s, timed_ticks, timed_s) = lockstep_rate(&run.ends).ok_or_else(|| {
         format!(
             "floe-sim printed {} episode summaries, at least 2 are needed",
-            run.lines.len()
+            run.ends.len()
         )
     })?;
     let e2e_us = run
-        .lines
+        .ends
         .last()
-        .and_then(|(_, v)| e2e_of(v))
-        .ok_or("floe-sim's summary has no e2e_latency_us")?;
+        .map(|e| E2e::of(&e.summary))
+        .ok_or("floe-sim printed no episode summary")?;
     let memory = run
         .stats
         .iter()
@@ -311,7 +239,7 @@ pub fn lockstep(
         ticks_per_s,
         timed_ticks,
         timed_s,
-        episodes: run.lines.len(),
+        episodes: run.ends.len(),
         runs_ticks_per_s: vec![ticks_per_s],
         e2e_us,
         memory,
@@ -335,26 +263,27 @@ pub fn realtime(
     sim_seconds: f64,
     speed: f64,
     busy_poll: bool,
-    tmp: &TempDir,
     stop: &Shutdown,
 ) -> Result<E2e, String> {
     let args: Vec<String> = vec![
-        "--clock".to_string(),
-        "realtime".into(),
         "--speed".into(),
         speed.to_string(),
-        "--seed".into(),
-        "0".into(),
-        "--episodes".into(),
-        "1".into(),
         "--max-sim-seconds".into(),
         sim_seconds.to_string(),
     ];
     let timeout = Duration::from_secs_f64(sim_seconds / speed + 60.0);
-    let run = run_stack(bins, &args, busy_poll, timeout, tmp, stop)?;
-    run.lines
+    let run = run_stack(
+        bins,
+        ClockMode::Realtime,
+        1,
+        &args,
+        busy_poll,
+        timeout,
+        stop,
+    )?;
+    run.ends
         .last()
-        .and_then(|(_, v)| e2e_of(v))
+        .map(|e| E2e::of(&e.summary))
         .ok_or_else(|| "floe-sim printed no episode summary".into())
 }
 
@@ -404,14 +333,21 @@ mod tests {
         assert!(median_run(Vec::new()).is_none());
     }
 
+    /// A summary line of floe-sim with `ticks` ticks.
+    fn summary(ticks: u64) -> EpisodeSummary {
+        EpisodeSummary::from_json_line(&format!(
+            r#"{{"scenario":"paper-case1","episode":0,"seed":0,"outcome":"goal","path_length_m":15.0,"sim_time_s":110.0,"ticks":{ticks},"min_clearance_m":0.3,"final_distance_to_goal_m":0.2,"e2e_latency_us":{{"p50":80.5,"p99":150.0,"max":900.0}},"e2e_samples":{}}}"#,
+            ticks - 1
+        ))
+        .unwrap()
+    }
+
     #[test]
     fn rate_skips_the_first_episode() {
         let t0 = Instant::now();
-        let l = |ms: u64, ticks: u64| {
-            (
-                t0 + Duration::from_millis(ms),
-                serde_json::json!({ "ticks": ticks }),
-            )
+        let l = |ms: u64, ticks: u64| EpisodeEnd {
+            at: t0 + Duration::from_millis(ms),
+            summary: summary(ticks),
         };
         let (rate, ticks, secs) =
             lockstep_rate(&[l(100, 999), l(300, 1000), l(500, 1000)]).unwrap();
@@ -424,16 +360,12 @@ mod tests {
 
     #[test]
     fn e2e_and_stats_parse() {
-        let v = serde_json::json!({
-            "ticks": 1200, "e2e_samples": 1199,
-            "e2e_latency_us": { "p50": 80.5, "p99": 150.0, "max": 900.0 }
-        });
-        let e = e2e_of(&v).unwrap();
+        let e = E2e::of(&summary(1200));
         assert_eq!(
             (e.p50, e.p99, e.max, e.samples, e.ticks),
             (80.5, 150.0, 900.0, 1199, 1200)
         );
-        assert!(e2e_of(&serde_json::json!({"ticks": 3})).is_none());
+        assert!(EpisodeSummary::from_json_line(r#"{"ticks": 3}"#).is_err());
 
         let s = serde_json::json!({
             "process": "floe-slam", "ticks": 100, "allocations": 300, "loans": 300,

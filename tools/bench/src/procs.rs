@@ -1,19 +1,23 @@
-//! Processes the benchmark starts: each one is stopped (SIGINT, then SIGKILL) when its guard
-//! drops, pass or fail, and asked to stop by the kernel (SIGINT) if the benchmark itself dies.
+//! Processes the benchmark starts besides the floe stack (the echo peers, `floe-train`):
+//! `floe_launch`'s [`Process`] (own process group, SIGINT if the benchmark dies, stopped
+//! and reaped on drop) with the benchmark's string errors; the floe binaries' directory;
+//! and the scratch directory type the benchmarks share.
 
 use std::ffi::OsStr;
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
 
+use floe_launch::process::{Escalation, ExitDesc, Process, ProcessError};
 use shared_types::runtime::Shutdown;
+/// The benchmark's scratch directory (removed when it drops).
+pub use tempfile::TempDir;
 
 /// A started process, stopped on drop.
 #[derive(Debug)]
 pub struct Proc {
     pub name: String,
-    child: Option<Child>,
+    process: Process,
 }
 
 /// Starts `bin` with `args`; stdin from /dev/null, stdout as given, stderr into `stderr` (a
@@ -43,52 +47,18 @@ where
         .stdin(Stdio::null())
         .stdout(stdout)
         .stderr(err);
-    // SAFETY: the closure runs in the forked child before exec and only calls prctl(2),
-    // which is async-signal-safe; it touches no memory of the parent.
-    unsafe {
-        cmd.pre_exec(|| {
-            // If the benchmark dies (even by SIGKILL), the child gets SIGINT and shuts down
-            // cleanly instead of running on.
-            libc::prctl(
-                libc::PR_SET_PDEATHSIG,
-                libc::SIGINT as libc::c_ulong,
-                0,
-                0,
-                0,
-            );
-            Ok(())
-        });
-    }
-    let child = cmd
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
-    Ok(Proc {
-        name,
-        child: Some(child),
-    })
+    let process = Process::spawn(name.clone(), &mut cmd).map_err(|e| e.to_string())?;
+    Ok(Proc { name, process })
 }
 
 impl Proc {
     pub fn id(&self) -> u32 {
-        self.child.as_ref().map_or(0, Child::id)
+        self.process.id()
     }
 
     /// The child, e.g. to take its stdout.
     pub fn child_mut(&mut self) -> Option<&mut Child> {
-        self.child.as_mut()
-    }
-
-    /// Sends `sig` if the process still runs.
-    pub fn signal(&mut self, sig: libc::c_int) {
-        if let Some(c) = self.child.as_mut()
-            && matches!(c.try_wait(), Ok(None))
-        {
-            // SAFETY: kill(2) on the pid of a child we have not reaped yet (so the pid
-            // cannot have been reused); no memory is involved.
-            unsafe {
-                libc::kill(c.id() as libc::pid_t, sig);
-            }
-        }
+        Some(self.process.child_mut())
     }
 
     /// Waits up to `timeout` for the process to exit by itself, polling `shutdown`; `None` if
@@ -97,72 +67,22 @@ impl Proc {
         &mut self,
         timeout: Duration,
         shutdown: Option<&Shutdown>,
-    ) -> Result<Option<ExitStatus>, String> {
-        let Some(c) = self.child.as_mut() else {
-            return Ok(None);
-        };
-        let deadline = Instant::now() + timeout;
-        loop {
-            match c.try_wait() {
-                Ok(Some(s)) => return Ok(Some(s)),
-                Ok(None) => {}
-                Err(e) => return Err(format!("cannot wait for {}: {e}", self.name)),
-            }
-            if shutdown.is_some_and(Shutdown::requested) {
-                return Err("interrupted".into());
-            }
-            if Instant::now() >= deadline {
-                return Ok(None);
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
+    ) -> Result<Option<ExitDesc>, String> {
+        self.process
+            .wait_timeout(timeout, shutdown)
+            .map_err(|e| match e {
+                ProcessError::Interrupted { .. } => "interrupted".into(),
+                e => e.to_string(),
+            })
     }
 
-    /// SIGINT, up to `grace` to exit, then SIGKILL. Returns the exit status (`None` if it
-    /// had to be killed).
-    pub fn stop(&mut self, grace: Duration) -> Option<ExitStatus> {
-        self.signal(libc::SIGINT);
-        let status = self.wait_timeout(grace, None).ok().flatten();
-        if status.is_some() {
-            return status;
-        }
-        if let Some(c) = self.child.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-        None
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(c) = self.child.as_mut()
-            && matches!(c.try_wait(), Ok(None))
-        {
-            self.stop(Duration::from_secs(3));
-        }
-    }
-}
-
-/// A scratch directory removed on drop.
-#[derive(Debug)]
-pub struct TempDir(pub PathBuf);
-
-impl TempDir {
-    pub fn new(tag: &str) -> Result<Self, String> {
-        let p = std::env::temp_dir().join(format!("floe-bench-{}-{tag}", std::process::id()));
-        std::fs::create_dir_all(&p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
-        Ok(Self(p))
-    }
-
-    pub fn path(&self, file: &str) -> PathBuf {
-        self.0.join(file)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+    /// SIGINT, up to `grace` to exit, then SIGTERM and after a second SIGKILL. Returns how it
+    /// ended.
+    pub fn stop(&mut self, grace: Duration) -> Option<ExitDesc> {
+        self.process.stop(&Escalation {
+            grace,
+            term_timeout: Duration::from_secs(1),
+        })
     }
 }
 
@@ -198,4 +118,12 @@ pub fn find_bin(dir: &Path, name: &str) -> Result<PathBuf, String> {
             dir.display()
         ))
     }
+}
+
+/// A scratch directory for one benchmark run.
+pub fn scratch_dir() -> Result<TempDir, String> {
+    tempfile::Builder::new()
+        .prefix("floe-bench-")
+        .tempdir()
+        .map_err(|e| format!("cannot create a scratch directory: {e}"))
 }

@@ -4,7 +4,11 @@
 //! - [`supervisor`]: start in order with readiness, multiplex output, restart by policy,
 //!   shut down gracefully, report.
 //! - [`up`]: `floe up`, the main job: the embedded [`DEFAULT_LAUNCH`] with a live status
-//!   line, a summary and a trajectory picture.
+//!   line, a summary and a trajectory picture (feature `up`, on by default).
+//! - [`process`]: one child process in its own process group, and the one way to stop
+//!   processes (SIGINT -> SIGTERM -> SIGKILL, reaped).
+//! - [`stack`]: the four floe processes started from a program (tests, `floe eval --ipc`,
+//!   `floe bench`): lockstep episodes with typed summaries and trajectories.
 //!
 //! ```
 //! for binary in ["floe-sim", "floe-drive", "floe-slam", "floe-policy"] {
@@ -13,7 +17,10 @@
 //! ```
 
 pub mod launch_file;
+pub mod process;
+pub mod stack;
 pub mod supervisor;
+#[cfg(feature = "up")]
 pub mod up;
 
 /// The launch file `floe up` runs (`floe launch --print-default` prints it).

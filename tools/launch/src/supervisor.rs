@@ -16,16 +16,16 @@
 //! ```
 
 use std::io::{BufRead, BufReader, Write};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
-use nix::sys::signal::{Signal, killpg};
-use nix::unistd::Pid;
 use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Namespace};
 
 use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
+pub use crate::process::ExitDesc;
+use crate::process::{Escalation, Process, ProcessError, stop_all};
 
 /// Which output stream a line came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,40 +54,6 @@ pub struct ProcessReport {
     /// How its last run ended; `None` if it never started.
     pub exit: Option<ExitDesc>,
     pub run_time: Duration,
-}
-
-/// An exit: a code, or the signal that ended it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ExitDesc {
-    Code(i32),
-    Signal(i32),
-}
-
-impl ExitDesc {
-    fn of(s: ExitStatus) -> Self {
-        use std::os::unix::process::ExitStatusExt;
-        match (s.code(), s.signal()) {
-            (Some(c), _) => Self::Code(c),
-            (None, Some(sig)) => Self::Signal(sig),
-            (None, None) => Self::Code(-1),
-        }
-    }
-
-    pub fn success(self) -> bool {
-        self == Self::Code(0)
-    }
-}
-
-impl std::fmt::Display for ExitDesc {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Code(c) => write!(f, "exit {c}"),
-            Self::Signal(s) => match Signal::try_from(*s) {
-                Ok(sig) => write!(f, "killed by {sig}"),
-                Err(_) => write!(f, "killed by signal {s}"),
-            },
-        }
-    }
 }
 
 /// Why the run ended.
@@ -197,7 +163,7 @@ impl RunReport {
 enum State {
     Pending,
     Running {
-        child: Child,
+        child: Process,
         since: Instant,
         ready: bool,
     },
@@ -224,23 +190,21 @@ struct Line {
 
 const COLORS: [&str; 6] = ["36", "33", "35", "32", "34", "31"];
 
-fn spawn(spec: &ProcessSpec, slot: usize, tx: &Sender<Line>) -> std::io::Result<Child> {
-    use std::os::unix::process::CommandExt;
+fn spawn(spec: &ProcessSpec, slot: usize, tx: &Sender<Line>) -> Result<Process, ProcessError> {
     let mut cmd = Command::new(&spec.binary);
     cmd.args(&spec.args)
         .envs(spec.env.iter().map(|(k, v)| (k, v)))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0);
+        .stderr(Stdio::piped());
     if let Some(d) = &spec.cwd {
         cmd.current_dir(d);
     }
-    let mut child = cmd.spawn()?;
-    if let Some(out) = child.stdout.take() {
+    let mut child = Process::spawn(&spec.name, &mut cmd)?;
+    if let Some(out) = child.child_mut().stdout.take() {
         pump(out, slot, Stream::Stdout, tx.clone());
     }
-    if let Some(err) = child.stderr.take() {
+    if let Some(err) = child.child_mut().stderr.take() {
         pump(err, slot, Stream::Stderr, tx.clone());
     }
     Ok(child)
@@ -255,11 +219,6 @@ fn pump(r: impl std::io::Read + Send + 'static, slot: usize, stream: Stream, tx:
             }
         }
     });
-}
-
-fn signal_group(child: &Child, sig: Signal) {
-    // The child leads its own process group (process_group(0)); pgid == pid.
-    let _ = killpg(Pid::from_raw(child.id() as i32), sig);
 }
 
 struct Printer<'h> {
@@ -393,21 +352,25 @@ pub fn run(
                     }
                 }
                 Err(e) => {
+                    let error = match e {
+                        ProcessError::Spawn { cause, .. } => cause.to_string(),
+                        e => e.to_string(),
+                    };
                     break 'run RunOutcome::SpawnFailed {
                         name: slots[i].spec.name.clone(),
-                        error: e.to_string(),
+                        error,
                     };
                 }
             }
         }
         // Readiness and exits.
-        for i in 0..slots.len() {
-            let spec = slots[i].spec;
+        for slot in slots.iter_mut() {
+            let spec = slot.spec;
             let State::Running {
                 child,
                 since,
                 ready,
-            } = &mut slots[i].state
+            } = &mut slot.state
             else {
                 continue;
             };
@@ -420,12 +383,10 @@ pub fn run(
                     };
                 }
             }
-            let Ok(Some(status)) = child.try_wait() else {
+            let Ok(Some(exit)) = child.try_wait() else {
                 continue;
             };
-            let exit = ExitDesc::of(status);
             let ran = since.elapsed();
-            let slot = &mut slots[i];
             slot.exit = Some(exit);
             slot.run_time += ran;
             let again = match spec.restart {
@@ -465,62 +426,32 @@ pub fn run(
 
     // Shutdown: SIGINT in reverse start order, then SIGTERM, then SIGKILL.
     let stop_started = Instant::now();
-    let mut escalated = Vec::new();
-    for &i in plan.start_order.iter().rev() {
-        if let State::Running { child, .. } = &slots[i].state {
-            signal_group(child, Signal::SIGINT);
-        }
-        if matches!(slots[i].state, State::Waiting { .. } | State::Pending) {
-            slots[i].state = State::Done;
-        }
-    }
-    for (phase, limit) in [
-        (Signal::SIGTERM, plan.grace_period),
-        (Signal::SIGKILL, plan.term_timeout),
-        (Signal::SIGKILL, Duration::from_secs(5)),
-    ] {
-        let phase_start = Instant::now();
-        loop {
-            let mut running = false;
-            for s in slots.iter_mut() {
-                if let State::Running { child, since, .. } = &mut s.state {
-                    match child.try_wait() {
-                        Ok(Some(status)) => {
-                            s.exit = Some(ExitDesc::of(status));
-                            s.run_time += since.elapsed();
-                            s.state = State::Done;
-                        }
-                        _ => running = true,
-                    }
-                }
-            }
-            if !running {
-                break;
-            }
-            if phase_start.elapsed() >= limit {
-                for s in slots.iter() {
-                    if let State::Running { child, .. } = &s.state {
-                        if phase == Signal::SIGTERM {
-                            escalated.push(s.spec.name.clone());
-                        }
-                        signal_group(child, phase);
-                    }
-                }
-                break;
-            }
-            printer.drain(&mut slots, &rx, Duration::from_millis(5));
+    let mut running: Vec<(usize, Process, Instant)> = Vec::new();
+    for &i in &plan.start_order {
+        if let State::Running { child, since, .. } =
+            std::mem::replace(&mut slots[i].state, State::Done)
+        {
+            running.push((i, child, since));
         }
     }
-    // Reap anything left (after SIGKILL this returns at once) and flush output.
-    for s in slots.iter_mut() {
-        if let State::Running { child, since, .. } = &mut s.state {
-            if let Ok(status) = child.wait() {
-                s.exit = Some(ExitDesc::of(status));
-            }
-            s.run_time += since.elapsed();
-            s.state = State::Done;
+    let escalation = Escalation {
+        grace: plan.grace_period,
+        term_timeout: plan.term_timeout,
+    };
+    let stopped = {
+        let mut procs: Vec<&mut Process> = running.iter_mut().map(|(_, p, _)| p).collect();
+        stop_all(&mut procs, &escalation, &mut |wait| {
+            printer.drain(&mut slots, &rx, wait)
+        })
+    };
+    for ((i, _, since), exit) in running.iter().zip(&stopped.exits) {
+        let s = &mut slots[*i];
+        if exit.is_some() {
+            s.exit = *exit;
         }
+        s.run_time += since.elapsed();
     }
+    let escalated = stopped.escalated;
     drop(tx);
     let drain_until = Instant::now() + Duration::from_millis(200);
     while Instant::now() < drain_until {

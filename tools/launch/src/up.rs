@@ -8,14 +8,16 @@
 //! assert!(sets.contains(&("speed".to_string(), "4".to_string())));
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_sim::{EpisodeSummary, LatencySummary};
 use serde::Serialize;
 use shared_types::runtime::ClockMode;
 use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, Pose2D, Topic};
+use sim::episode::Outcome;
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
 
@@ -78,7 +80,8 @@ pub struct UpSummary {
     pub scenario: String,
     pub policy: String,
     pub seed: u64,
-    pub outcome: String,
+    #[serde(with = "floe_sim::summary::outcome_name")]
+    pub outcome: Outcome,
     pub path_length_m: f64,
     pub shortest_path_m: Option<f64>,
     pub path_ratio: Option<f64>,
@@ -87,54 +90,46 @@ pub struct UpSummary {
     pub ticks: u64,
     pub collisions: u32,
     pub min_clearance_m: f64,
-    pub e2e_latency_us: serde_json::Value,
+    pub e2e_latency_us: LatencySummary,
     pub picture: Option<String>,
 }
 
-/// Builds the summary from the sim's exit line and the scenario.
+/// Builds the summary from the sim's episode summary and the scenario.
 pub fn summarize(
-    sim_line: &serde_json::Value,
+    episode: &EpisodeSummary,
     s: &Scenario,
     policy: &str,
     picture: Option<&Path>,
 ) -> UpSummary {
     let shortest = sim::path::shortest_path(s).map(|p| p.length_m as f64);
-    let path = sim_line["path_length_m"].as_f64().unwrap_or(f64::NAN);
-    let outcome = sim_line["outcome"]
-        .as_str()
-        .unwrap_or("unknown")
-        .to_string();
+    let path = episode.path_length_m;
     UpSummary {
         scenario: s.name.clone(),
         policy: policy.to_string(),
-        seed: sim_line["seed"].as_u64().unwrap_or(0),
-        collisions: u32::from(outcome == "collision"),
-        outcome,
+        seed: episode.seed,
+        collisions: u32::from(episode.outcome == Outcome::Collision),
+        outcome: episode.outcome,
         path_length_m: path,
         shortest_path_m: shortest,
         path_ratio: shortest.map(|l| path / l),
         straight_line_m: s.straight_line_m() as f64,
-        sim_time_s: sim_line["sim_time_s"].as_f64().unwrap_or(f64::NAN),
-        ticks: sim_line["ticks"].as_u64().unwrap_or(0),
-        min_clearance_m: sim_line["min_clearance_m"].as_f64().unwrap_or(f64::NAN),
-        e2e_latency_us: sim_line["e2e_latency_us"].clone(),
+        sim_time_s: episode.sim_time_s,
+        ticks: episode.ticks,
+        min_clearance_m: episode.min_clearance_m,
+        e2e_latency_us: episode.e2e_latency_us,
         picture: picture.map(|p| p.display().to_string()),
     }
 }
 
 /// The human-readable summary.
 pub fn render(u: &UpSummary) -> String {
-    let lat = |k: &str| {
-        u.e2e_latency_us[k]
-            .as_f64()
-            .map_or("-".into(), |v| format!("{v:.0} us"))
-    };
+    let lat = |v: f64| format!("{v:.0} us");
     let mut s = format!(
         "{} on {} (seed {}): {}\n",
         u.policy,
         u.scenario,
         u.seed,
-        u.outcome.to_uppercase()
+        u.outcome.as_str().to_uppercase()
     );
     match (u.shortest_path_m, u.path_ratio) {
         (Some(l), Some(r)) => s.push_str(&format!(
@@ -153,9 +148,9 @@ pub fn render(u: &UpSummary) -> String {
     ));
     s.push_str(&format!(
         "  e2e latency   p50 {}   p99 {}   max {}",
-        lat("p50"),
-        lat("p99"),
-        lat("max")
+        lat(u.e2e_latency_us.p50),
+        lat(u.e2e_latency_us.p99),
+        lat(u.e2e_latency_us.max)
     ));
     if let Some(p) = &u.picture {
         s.push_str(&format!("\n  picture       {p}"));
@@ -163,18 +158,12 @@ pub fn render(u: &UpSummary) -> String {
     s
 }
 
-/// Reads the sim's trajectory CSV (episode,tick,x,y,theta).
-pub fn read_trajectory(path: &Path) -> Vec<Vec2> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Vec::new();
-    };
-    text.lines()
-        .skip(1)
-        .filter_map(|l| {
-            let mut f = l.split(',').skip(2);
-            Some(Vec2::new(f.next()?.parse().ok()?, f.next()?.parse().ok()?))
-        })
-        .collect()
+/// Reads the sim's trajectory CSV ([`floe_sim::trajectory`]) as positions.
+pub fn read_trajectory(path: &Path) -> Result<Vec<Vec2>, floe_sim::trajectory::TrajectoryError> {
+    Ok(floe_sim::trajectory::read(path)?
+        .iter()
+        .map(|r| Vec2::new(r.x, r.y))
+        .collect())
 }
 
 /// Draws the trajectory (blue) and the shortest feasible path (green, dashed) over the world.
@@ -283,7 +272,10 @@ fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
     }
 }
 
-/// A temporary path for the trajectory CSV of this run.
-pub fn temp_trajectory_path() -> PathBuf {
-    std::env::temp_dir().join(format!("floe-up-{}-trajectory.csv", std::process::id()))
+/// A temporary file for the trajectory CSV of this run, removed when it drops.
+pub fn temp_trajectory_file() -> std::io::Result<tempfile::NamedTempFile> {
+    tempfile::Builder::new()
+        .prefix("floe-up-")
+        .suffix("-trajectory.csv")
+        .tempfile()
 }

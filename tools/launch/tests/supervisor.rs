@@ -13,10 +13,12 @@ fn quiet() -> Options {
     }
 }
 
-fn scratch(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("floe-sup-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch directory, removed when it drops.
+fn scratch(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("floe-sup-{tag}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn runs(path: &std::path::Path) -> usize {
@@ -26,7 +28,7 @@ fn runs(path: &std::path::Path) -> usize {
 #[test]
 fn on_failure_restarts_up_to_max_restarts_and_never_does_not() {
     let d = scratch("restart");
-    let (a, b) = (d.join("a"), d.join("b"));
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
     let text = format!(
         r#"
 [[process]]
@@ -56,7 +58,6 @@ restart = "never"
     assert_eq!(report.processes[1].exit, Some(ExitDesc::Code(5)));
     assert_eq!(report.exit_code(), 1);
     assert!(report.table().contains("flaky"));
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -135,7 +136,7 @@ after = ["a"]
 #[test]
 fn a_child_that_ignores_sigint_is_killed() {
     let d = scratch("stubborn");
-    let pidfile = d.join("pid");
+    let pidfile = d.path().join("pid");
     let text = format!(
         r#"
 [launch]
@@ -167,7 +168,6 @@ critical = true
         !std::path::Path::new(&format!("/proc/{}", pid.trim())).exists(),
         "the process is gone"
     );
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]

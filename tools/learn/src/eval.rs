@@ -18,10 +18,9 @@
 //! (in-process only: through IPC it is the end-to-end latency that is measured).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_launch::stack::{Node, Stack, StackError, Stderr};
 use floe_pipeline::{InProcessStack, StackOptions};
 use floe_policy::Policy;
 use floe_policy::shield::ShieldParams;
@@ -194,36 +193,8 @@ pub fn run_in_process(
     })
 }
 
-struct Guard(Vec<Child>);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        for c in self.0.iter().rev() {
-            let _ = nix::sys::signal::kill(
-                nix::unistd::Pid::from_raw(c.id() as i32),
-                nix::sys::signal::Signal::SIGINT,
-            );
-        }
-        let deadline = Instant::now() + Duration::from_secs(5);
-        for c in &mut self.0 {
-            loop {
-                match c.try_wait() {
-                    Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(5))
-                    }
-                    _ => {
-                        let _ = c.kill();
-                        let _ = c.wait();
-                        break;
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// Runs one episode through the four real processes in lockstep.
+/// Runs one episode through the four real processes in lockstep (a [`Stack`] of its own:
+/// fresh namespace, everything stopped and cleaned up when it ends, also on error).
 pub fn run_ipc(
     bin_dir: &Path,
     world: &str,
@@ -232,109 +203,32 @@ pub fn run_ipc(
     seed: u64,
     shield: bool,
 ) -> Result<EpisodeResult, String> {
-    static N: AtomicU32 = AtomicU32::new(0);
-    let ns = format!(
-        "eval{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    );
-    let tmp = std::env::temp_dir().join(format!("floe-{ns}"));
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
-    let traj = tmp.join("trajectory.csv");
-    let spawn = |name: &str, args: &[&str], out: Stdio| -> Result<Child, String> {
-        let exe = bin_dir.join(name);
-        Command::new(&exe)
-            .arg("--ns")
-            .arg(&ns)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(out)
-            .stderr(Stdio::null())
-            .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", exe.display()))
-    };
-    let result = (|| {
-        let mut guard = Guard(Vec::new());
-        guard
-            .0
-            .push(spawn("floe-drive", &["--scenario", world], Stdio::null())?);
-        guard
-            .0
-            .push(spawn("floe-slam", &["--scenario", world], Stdio::null())?);
-        let mut pargs = vec!["--scenario", world, "--policy", policy_arg];
-        if !shield {
-            pargs.push("--no-shield");
-        }
-        guard.0.push(spawn("floe-policy", &pargs, Stdio::null())?);
-        let seed_s = seed.to_string();
-        let traj_s = traj.display().to_string();
-        let mut sim = spawn(
-            "floe-sim",
-            &[
-                "--scenario",
-                world,
-                "--clock",
-                "lockstep",
-                "--seed",
-                &seed_s,
-                "--episodes",
-                "1",
-                "--trajectory",
-                &traj_s,
-            ],
-            Stdio::piped(),
-        )?;
-        let deadline = Instant::now() + Duration::from_secs(900);
-        let status = loop {
-            match sim.try_wait() {
-                Ok(Some(s)) => break s,
-                Ok(None) if Instant::now() < deadline => {
-                    std::thread::sleep(Duration::from_millis(5))
-                }
-                _ => {
-                    let _ = sim.kill();
-                    let _ = sim.wait();
-                    return Err(format!("floe-sim on {world} seed {seed} did not finish"));
-                }
-            }
-        };
-        let out = sim
-            .wait_with_output()
-            .map_err(|e| format!("floe-sim output: {e}"))?;
-        drop(guard);
-        let text = String::from_utf8_lossy(&out.stdout);
-        let line = text.lines().last().unwrap_or("");
-        let v: serde_json::Value = serde_json::from_str(line).map_err(|_| {
-            format!("floe-sim on {world} seed {seed} exited with {status} without a summary line")
-        })?;
-        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-        let trajectory = std::fs::read_to_string(&traj)
-            .map(|t| {
-                t.lines()
-                    .skip(1)
-                    .filter_map(|l| {
-                        let c: Vec<&str> = l.split(',').collect();
-                        Some(Vec2::new(c.get(2)?.parse().ok()?, c.get(3)?.parse().ok()?))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        Ok(EpisodeResult {
-            world: world.to_string(),
-            seed,
-            outcome: v["outcome"].as_str().unwrap_or("unknown").to_string(),
-            path_length_m: f("path_length_m"),
-            shortest_m,
-            sim_time_s: f("sim_time_s"),
-            ticks: v["ticks"].as_u64().unwrap_or(0),
-            min_clearance_m: f("min_clearance_m"),
-            decision_ns: Vec::new(),
-            e2e_p50_us: v["e2e_latency_us"]["p50"].as_f64(),
-            trajectory,
-        })
-    })();
-    let _ = std::fs::remove_dir_all(&tmp);
-    result
+    let context = |e: StackError| format!("{world} seed {seed} through the processes: {e}");
+    let mut stack = Stack::builder("eval")
+        .bin_dir(bin_dir)
+        .scenario(world)
+        .policy(policy_arg)
+        .args(Node::Policy, (!shield).then_some("--no-shield"))
+        .stderr(Stderr::Files)
+        .sim_timeout(Duration::from_secs(900))
+        .start()
+        .map_err(context)?;
+    let run = stack.run_lockstep(seed, 1).map_err(context)?;
+    stack.stop();
+    let summary = run.summary();
+    Ok(EpisodeResult {
+        world: world.to_string(),
+        seed,
+        outcome: summary.outcome.to_string(),
+        path_length_m: summary.path_length_m,
+        shortest_m,
+        sim_time_s: summary.sim_time_s,
+        ticks: summary.ticks,
+        min_clearance_m: summary.min_clearance_m,
+        decision_ns: Vec::new(),
+        e2e_p50_us: Some(summary.e2e_latency_us.p50),
+        trajectory: run.trajectory.iter().map(|r| Vec2::new(r.x, r.y)).collect(),
+    })
 }
 
 fn mean(v: &[f64]) -> Option<f64> {

@@ -378,7 +378,7 @@ impl Validation {
                         .expect("a validated scenario builds a stack")
                     });
                     let run = stack.run_episode(seed, 0);
-                    let ok = run.summary.outcome == "goal";
+                    let ok = run.summary.outcome.as_str() == "goal";
                     (ok, run.summary.path_length_m as f32 / self.sets[i].1)
                 })
                 .collect()

@@ -7,13 +7,13 @@ use floe_learn::eval::{EvalConfig, run};
 fn ipc_and_in_process_evaluation_agree() {
     // Builds floe-sim, floe-drive, floe-slam and floe-policy if need be.
     let bin_dir = floe_tests::bin("floe-sim").parent().unwrap().to_path_buf();
-    let dir = floe_tests::TempDir::new("eval");
+    let dir = floe_tests::temp_dir("eval");
     let cfg = |ipc: bool, sub: &str| EvalConfig {
         scenarios: vec!["club-room".into()],
         policies: vec!["dqn".into(), "dwa".into()],
         episodes: 2,
         seed: 11,
-        out: dir.0.join(sub),
+        out: dir.path().join(sub),
         ipc,
         shield: true,
         jobs: 2,
@@ -41,16 +41,17 @@ fn ipc_and_in_process_evaluation_agree() {
         assert_eq!(x.success_rate, y.success_rate);
     }
     for f in ["report.md", "report.json", "club-room.png"] {
-        assert!(dir.0.join("ipc").join(f).is_file(), "{f}");
+        assert!(dir.path().join("ipc").join(f).is_file(), "{f}");
     }
-    let md = std::fs::read_to_string(dir.0.join("inproc/report.md")).unwrap();
+    let md = std::fs::read_to_string(dir.path().join("inproc/report.md")).unwrap();
     assert!(
         md.contains("| 1 | dqn |") && md.contains("| 2 | dwa |"),
         "{md}"
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.0.join("inproc/report.json")).unwrap())
-            .unwrap();
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("inproc/report.json")).unwrap(),
+    )
+    .unwrap();
     for k in [
         "scenario",
         "policy",
@@ -69,17 +70,17 @@ fn ipc_and_in_process_evaluation_agree() {
 
 #[test]
 fn bad_input_is_one_clear_error() {
-    let dir = floe_tests::TempDir::new("evalbad");
+    let dir = floe_tests::temp_dir("evalbad");
     let base = EvalConfig {
         scenarios: vec!["club-room".into()],
         policies: vec!["dwa".into()],
         episodes: 1,
         seed: 0,
-        out: dir.0.clone(),
+        out: dir.path().to_path_buf(),
         ipc: false,
         shield: true,
         jobs: 1,
-        bin_dir: dir.0.clone(),
+        bin_dir: dir.path().to_path_buf(),
         quiet: true,
     };
     let e = run(&EvalConfig {

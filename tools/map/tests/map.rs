@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use floe_tests::{TempDir, unique_ns};
+use floe_tests::{temp_dir, unique_ns};
 use shared_types::{
     Action, FloeNode, Goal, Header, Namespace, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy,
     monotonic_ns,
@@ -134,8 +134,8 @@ fn px(x: f64, y: f64) -> (u32, u32) {
 fn map_draws_grid_robot_trajectories_and_goal() {
     let ns = unique_ns("map");
     let _scene = Scene::start(&ns);
-    let dir = TempDir::new("map");
-    let png = dir.path("map.png");
+    let dir = temp_dir("map");
+    let png = dir.path().join("map.png");
     let o = map(&["--ns", &ns, "-o", &png.display().to_string(), "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

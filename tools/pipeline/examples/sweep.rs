@@ -17,11 +17,11 @@ fn main() {
         let mut fails = Vec::new();
         for seed in 0..n {
             let r = stack.run_episode(1000 + seed, 0);
-            if r.summary.outcome == "goal" {
+            if r.summary.outcome.as_str() == "goal" {
                 goals += 1;
                 len += r.summary.path_length_m;
             } else {
-                fails.push((seed, r.summary.outcome));
+                fails.push((seed, r.summary.outcome.as_str()));
             }
         }
         println!(

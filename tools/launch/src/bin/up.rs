@@ -16,6 +16,7 @@ use clap::Parser;
 use floe_launch::supervisor::{self, Stream};
 use floe_launch::up::{self, UpOptions};
 use floe_launch::{DEFAULT_LAUNCH, launch_file};
+use floe_sim::EpisodeSummary;
 use shared_types::runtime::ClockMode;
 use sim::scenario::Scenario;
 
@@ -52,7 +53,7 @@ struct Args {
     /// Poll (yielding) instead of sleeping on events, in every process.
     #[arg(long)]
     busy_poll: bool,
-    /// Where to write the trajectory picture (default: floe-up-<scenario>-<seed>.png).
+    /// Where to write the trajectory picture (default: floe-up-SCENARIO-SEED.png).
     #[arg(short, long)]
     output: Option<PathBuf>,
 }
@@ -82,7 +83,14 @@ fn main() -> ExitCode {
         ns: args.ns.clone(),
         busy_poll: args.busy_poll,
     };
-    let csv = up::temp_trajectory_path();
+    let csv_file = match up::temp_trajectory_file() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("floe up: error: cannot create a temporary trajectory file: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let csv = csv_file.path().to_path_buf();
     let plan = match launch_file::parse(
         "floe up (embedded launch file)",
         DEFAULT_LAUNCH,
@@ -109,25 +117,30 @@ fn main() -> ExitCode {
         quiet: args.headless,
         stderr_only: true,
     };
-    let mut sim_line: Option<serde_json::Value> = None;
+    let mut sim_line = None;
     let report = supervisor::run(&plan, &sup, &shutdown, &mut |spec, stream, line| {
-        if spec.name == "sim" && stream == Stream::Stdout {
-            if let Ok(v) = serde_json::from_str::<serde_json::Value>(line) {
-                sim_line = Some(v);
-            }
+        if spec.name == "sim" && stream == Stream::Stdout && !line.trim().is_empty() {
+            sim_line = Some(EpisodeSummary::from_json_line(line));
         }
     });
     if let Some(s) = status {
         s.stop();
     }
-    let Some(line) = sim_line else {
-        let _ = std::fs::remove_file(&csv);
-        eprintln!("{}", report.table());
-        eprintln!(
-            "floe up: error: the simulator reported no episode ({})",
-            report.reason()
-        );
-        return ExitCode::from(report.exit_code().clamp(1, 255) as u8);
+    let line = match sim_line {
+        Some(Ok(line)) => line,
+        Some(Err(e)) => {
+            eprintln!("{}", report.table());
+            eprintln!("floe up: error: {e}");
+            return ExitCode::FAILURE;
+        }
+        None => {
+            eprintln!("{}", report.table());
+            eprintln!(
+                "floe up: error: the simulator reported no episode ({})",
+                report.reason()
+            );
+            return ExitCode::from(report.exit_code().clamp(1, 255) as u8);
+        }
     };
     let picture = args.output.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
@@ -136,8 +149,11 @@ fn main() -> ExitCode {
             args.seed
         ))
     });
-    let trajectory = up::read_trajectory(&csv);
-    let _ = std::fs::remove_file(&csv);
+    let trajectory = up::read_trajectory(&csv).unwrap_or_else(|e| {
+        eprintln!("floe up: warning: {e}");
+        Vec::new()
+    });
+    drop(csv_file);
     let drawn = match up::draw(&scenario, &trajectory, &picture) {
         Ok(()) => Some(picture.as_path()),
         Err(e) => {
