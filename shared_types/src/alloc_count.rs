@@ -196,6 +196,8 @@ pub struct LoopStats {
     /// in the steady state (see [`LoopStats::set_missed`]).
     pub missed: u64,
     missed_at_start: Option<u64>,
+    /// Ticks seen since counting last stopped (the warm-up count).
+    since_stop: u64,
     counting: bool,
     mark: AllocCounts,
     mark_sent: u64,
@@ -219,8 +221,21 @@ impl LoopStats {
         }
     }
 
+    /// One tick of a process loop, with the process's samples published and its inputs'
+    /// missed-sample total so far: the [`WARMUP_TICKS`]-th tick since the start (or since
+    /// the last [`stop`](Self::stop)) starts counting; every tick counts while counting.
+    pub fn on_tick(&mut self, sent: u64, missed: u64) {
+        self.since_stop += 1;
+        if self.since_stop == WARMUP_TICKS {
+            self.start(sent);
+            self.set_missed(missed);
+        }
+        self.tick();
+    }
+
     /// Stops counting (e.g. before printing an episode's summary).
     pub fn stop(&mut self, sent: u64) {
+        self.since_stop = 0;
         if self.counting {
             self.counting = false;
             let grown = counts().since(self.mark);
@@ -238,11 +253,6 @@ impl LoopStats {
             None => self.missed_at_start = Some(total),
             Some(base) => self.missed = total.saturating_sub(base),
         }
-    }
-
-    /// Whether counting is on.
-    pub fn is_counting(&self) -> bool {
-        self.counting
     }
 
     /// Counts one tick (while counting).

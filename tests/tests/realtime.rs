@@ -3,8 +3,8 @@
 use std::time::{Duration, Instant};
 
 use floe_launch::stack::{Node, Stack};
-use floe_tests::Processes;
 use floe_runtime::ClockMode;
+use floe_tests::Processes;
 use shared_types::{FloeNode, Namespace, WheelCommand};
 
 fn start_realtime(tag: &str) -> Stack {

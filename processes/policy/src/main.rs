@@ -1,28 +1,23 @@
 //! `floe-policy`: observation -> action, with the safety shield.
 //!
 //! Subscribes `scan`, `pose_estimate`, `trajectory_occupancy` and `goal`; publishes
-//! `action`. It decides once per `trajectory_occupancy` sample (SLAM-lite publishes one
-//! per scan), using the scan and pose estimate of the same tick (matched by origin stamp).
+//! `action`. The logic is [`floe_policy::PolicyNode`]: it decides once per
+//! `trajectory_occupancy` sample (SLAM-lite publishes one per step), with the scan and pose
+//! estimate of the same origin, towards the newest goal.
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use floe_policy::shield::ShieldParams;
-use floe_runtime::Shutdown;
+use floe_policy::PolicyNode;
+use floe_policy::shield::{DEFAULT_PRIORITY_THRESHOLD, ShieldParams};
+use floe_runtime::{ProcessArgs, Shutdown, unit_interval_f32};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::{
-    Action, FloeNode, Goal, Header, LaserScan, Namespace, Pose2D, Topic, TrajectoryOccupancy,
-    WaitMode, Waiter, monotonic_ns,
-};
-use sim::geometry::{Pose2, Vec2};
+use shared_types::{Action, FloeNode, Goal, LaserScan, Pose2D, Topic, TrajectoryOccupancy, Waiter};
 use sim::scenario::Scenario;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
-
-/// Decisions before allocation counting starts (connections settle).
-const WARMUP_TICKS: u64 = 5;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -30,127 +25,69 @@ const WARMUP_TICKS: u64 = 5;
     version,
     about = "The policy (DQN, Q-learning or DWA, with a safety shield) as a floe process"
 )]
+#[command(allow_negative_numbers = true)]
 struct Args {
-    /// Topic namespace (default: $FLOE_NS, else "default").
-    #[arg(long)]
-    ns: Option<String>,
+    #[command(flatten)]
+    common: ProcessArgs,
     /// `dqn` (the shipped DQN, embedded), `ql` (the shipped Q table), `dwa` (the classical
     /// baseline) or a policy file (DQN or Q table).
     #[arg(long, default_value = "dqn")]
     policy: String,
-    /// The scenario whose sensor parameters the observation uses.
-    #[arg(long, default_value = "paper-case1")]
-    scenario: String,
     /// Do not mask actions whose Priority occupancy is above the threshold.
     #[arg(long)]
     no_shield: bool,
-    /// The shield's Priority occupancy threshold.
-    #[arg(long, default_value_t = floe_policy::shield::DEFAULT_PRIORITY_THRESHOLD)]
+    /// The shield's Priority occupancy threshold, in [0, 1].
+    #[arg(long, default_value_t = DEFAULT_PRIORITY_THRESHOLD, value_parser = unit_interval_f32)]
     shield_threshold: f32,
-    /// Poll (yielding) instead of sleeping on events.
-    #[arg(long)]
-    busy_poll: bool,
-    /// Write steady-state loop statistics (ticks, heap allocations, resident memory) as JSON here at exit.
-    #[arg(long)]
-    stats: Option<std::path::PathBuf>,
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
-    let scenario = Scenario::load(&args.scenario).map_err(anyhow::Error::msg)?;
-    let policy = floe_policy::load_policy(&args.policy).map_err(anyhow::Error::msg)?;
-    if !(args.shield_threshold.is_finite() && (0.0..=1.0).contains(&args.shield_threshold)) {
-        anyhow::bail!(
-            "--shield-threshold must be in [0, 1], got {}",
-            args.shield_threshold
-        );
-    }
+    let scenario = Scenario::load(&args.common.scenario).map_err(anyhow::Error::msg)?;
+    let policy = floe_policy::load_policy(&args.policy)?;
     let shield = (!args.no_shield).then_some(ShieldParams {
         priority_threshold: args.shield_threshold,
     });
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(anyhow::Error::msg)?;
-    let node = FloeNode::builder("floe-policy").namespace(ns).create()?;
+    let mut decide = PolicyNode::new(policy, scenario.lidar, shield);
+    let node = FloeNode::builder("floe-policy")
+        .namespace(args.common.namespace()?)
+        .create()?;
     let scans = node.subscriber::<LaserScan>()?;
     let poses = node.subscriber_on::<Pose2D>(Topic::PoseEstimate)?;
     let occupancy = node.subscriber::<TrajectoryOccupancy>()?;
     let goals = node.subscriber::<Goal>()?;
     let waiter = Waiter::new(
         node.listener::<TrajectoryOccupancy>()?,
-        WaitMode::from_busy_poll(args.busy_poll),
+        args.common.wait_mode(),
     );
     let actions = node.publisher::<Action>()?;
+    let missed = || scans.missed() + poses.missed() + occupancy.missed() + goals.missed();
 
-    let lidar = scenario.lidar;
-    let mut goal: Option<Vec2> = None;
-    let mut scan = Box::new([f32::INFINITY; sim::lidar::SCAN_BEAMS]);
-    let mut scan_origin = 0u64;
-    let mut pose: Option<(u64, Pose2)> = None;
-    let mut decisions = 0u64;
     while !shutdown.requested() {
         waiter.wait(Duration::from_millis(100))?;
-        while let Some(g) = goals.receive()? {
-            if g.x.is_finite() && g.y.is_finite() {
-                goal = Some(Vec2::new(g.x as f32, g.y as f32));
-            }
-        }
         while let Some(occ) = occupancy.receive()? {
-            let origin = occ.header.origin_stamp_ns;
-            // The scan and pose estimate of the same tick arrived before the occupancy.
-            while scan_origin != origin {
-                match scans.receive()? {
-                    Some(s) => {
-                        scan.copy_from_slice(&s.ranges);
-                        scan_origin = s.header.origin_stamp_ns;
-                    }
-                    None => break,
-                }
+            // The tick's goal, scan and pose estimate were published before its values.
+            while let Some(g) = goals.receive()? {
+                decide.on_goal(&g);
             }
-            while pose.is_none_or(|(o, _)| o != origin) {
-                match poses.receive()? {
-                    Some(p) => {
-                        pose = Some((
-                            p.header.origin_stamp_ns,
-                            Pose2::new(p.x as f32, p.y as f32, p.theta as f32),
-                        ))
-                    }
-                    None => break,
-                }
+            while let Some(s) = scans.receive()? {
+                decide.on_scan(&s);
             }
-            let (Some(goal), Some((_, pose))) = (goal, pose) else {
-                continue;
-            };
-            if scan_origin != origin {
-                continue;
+            while let Some(p) = poses.receive()? {
+                decide.on_pose_estimate(&p);
             }
-            decisions += 1;
-            if decisions == WARMUP_TICKS {
-                stats.start(actions.sent());
-                stats.set_missed(
-                    scans.missed() + poses.missed() + occupancy.missed() + goals.missed(),
-                );
+            if let Some(action) = decide.on_trajectory_occupancy(&occ) {
+                stats.on_tick(actions.sent(), missed());
+                actions.publish(&action)?;
             }
-            stats.tick();
-            let d = floe_policy::decide_from_scan(
-                &policy,
-                &scan,
-                pose,
-                goal,
-                &lidar,
-                (&occ.priority, &occ.support),
-                shield,
-            );
-            actions.publish_with(|a| {
-                *a = d.to_action(Header::caused_by(monotonic_ns(), &occ.header))
-            })?;
         }
     }
     stats.stop(actions.sent());
-    stats.set_missed(scans.missed() + poses.missed() + occupancy.missed() + goals.missed());
+    stats.set_missed(missed());
     Ok(())
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    floe_runtime::process_main("floe-policy", args.stats.as_deref(), |shutdown, stats| {
-        run(&args, shutdown, stats)
-    })
+    args.common
+        .main("floe-policy", |shutdown, stats| run(&args, shutdown, stats))
 }

@@ -72,7 +72,10 @@ impl ProcessArgs {
 
 /// A finite number > 0.
 pub fn positive_f64(s: &str) -> Result<f64, String> {
-    let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
@@ -86,13 +89,18 @@ pub fn positive_f32(s: &str) -> Result<f32, String> {
     if v <= f32::MAX as f64 && (v as f32) > 0.0 {
         Ok(v as f32)
     } else {
-        Err(format!("must be a finite number > 0 that fits a 32-bit float, got {s}"))
+        Err(format!(
+            "must be a finite number > 0 that fits a 32-bit float, got {s}"
+        ))
     }
 }
 
 /// A number in [0, 1].
 pub fn unit_interval_f32(s: &str) -> Result<f32, String> {
-    let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
     if (0.0..=1.0).contains(&v) {
         Ok(v)
     } else {

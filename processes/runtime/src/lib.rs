@@ -19,11 +19,13 @@
 //! assert_eq!(utc_rfc3339(at), "2023-11-14T22:13:20Z");
 //! ```
 
+mod args;
 mod clock;
 mod main_fn;
 mod shutdown;
 mod stamp;
 
+pub use args::{ProcessArgs, at_least_one, positive_f32, positive_f64, unit_interval_f32};
 pub use clock::{ClockMode, UnknownClockMode};
 pub use main_fn::{process_main, tool_main};
 pub use shutdown::Shutdown;

@@ -54,4 +54,3 @@ pub struct SimArgs {
     #[arg(long)]
     pub trajectory: Option<std::path::PathBuf>,
 }
-

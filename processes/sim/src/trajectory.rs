@@ -10,6 +10,7 @@
 //! assert!(trajectory::parse("episode,tick,x,y,theta\n0,0,1.0,oops,0.1\n").is_err());
 //! ```
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::SimCore;
@@ -43,6 +44,12 @@ pub enum TrajectoryError {
         #[source]
         cause: std::io::Error,
     },
+    #[error("cannot write the trajectory {}: {cause}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        cause: std::io::Error,
+    },
     #[error("trajectory: line 1 is {found:?}, expected the header {HEADER:?}")]
     Header { found: String },
     #[error("trajectory line {line}: {what} ({text:?})")]
@@ -54,10 +61,10 @@ pub enum TrajectoryError {
 }
 
 /// Writes the current pose of `core` as one row. Formatting floats into a buffered writer
-/// allocates nothing; a write error (a full disk) loses the row, never stops the tick.
-pub fn write_row(w: &mut impl std::io::Write, core: &SimCore) {
+/// allocates nothing.
+pub fn write_row(w: &mut impl std::io::Write, core: &SimCore) -> std::io::Result<()> {
     let p = core.world().pose();
-    let _ = writeln!(
+    writeln!(
         w,
         "{},{},{:?},{:?},{:?}",
         core.episode(),
@@ -65,7 +72,49 @@ pub fn write_row(w: &mut impl std::io::Write, core: &SimCore) {
         p.x,
         p.y,
         p.theta
-    );
+    )
+}
+
+/// A trajectory file being written: [`HEADER`] first, then [`write_row`]s through a 64 KiB
+/// buffer (so a tick's row costs no system call and no allocation).
+#[derive(Debug)]
+pub struct Writer {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+}
+
+impl Writer {
+    /// Creates (truncates) `path` and writes the header.
+    pub fn create(path: &Path) -> Result<Self, TrajectoryError> {
+        let fail = |cause| TrajectoryError::Write {
+            path: path.to_path_buf(),
+            cause,
+        };
+        let file = std::fs::File::create(path).map_err(fail)?;
+        let mut out = std::io::BufWriter::with_capacity(1 << 16, file);
+        writeln!(out, "{HEADER}").map_err(fail)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out,
+        })
+    }
+
+    /// One row: the pose of `core` now.
+    pub fn write_pose(&mut self, core: &SimCore) -> Result<(), TrajectoryError> {
+        write_row(&mut self.out, core).map_err(|cause| self.error(cause))
+    }
+
+    /// Writes what is buffered to the file.
+    pub fn flush(&mut self) -> Result<(), TrajectoryError> {
+        self.out.flush().map_err(|cause| self.error(cause))
+    }
+
+    fn error(&self, cause: std::io::Error) -> TrajectoryError {
+        TrajectoryError::Write {
+            path: self.path.clone(),
+            cause,
+        }
+    }
 }
 
 /// Reads a trajectory file.

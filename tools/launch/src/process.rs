@@ -28,9 +28,9 @@ use std::process::{Child, Command, ExitStatus};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
+use floe_runtime::Shutdown;
 use nix::sys::signal::{Signal, killpg};
 use nix::unistd::Pid;
-use shared_types::runtime::Shutdown;
 
 /// How long [`stop_all`] waits before escalating.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -29,11 +29,10 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_runtime::{ClockMode, Shutdown};
 use floe_sim::EpisodeSummary;
 use floe_sim::summary::SummaryError;
 use floe_sim::trajectory::{self, PoseRow, TrajectoryError};
-use shared_types::iceoryx2::prelude::SignalHandlingMode;
-use shared_types::runtime::{ClockMode, Shutdown};
 use shared_types::{FloeNode, IpcError, Namespace, NamespaceError, Topic};
 
 use crate::process::{Escalation, ExitDesc, Process, ProcessError, stop_all};
@@ -478,7 +477,6 @@ impl Stack {
     fn wait_ready(&mut self, ns: &Namespace) -> Result<(), StackError> {
         let node = FloeNode::builder("floe-stack-ready")
             .namespace(*ns)
-            .signal_handling(SignalHandlingMode::Disabled)
             .create()?;
         let until = Instant::now() + self.cfg.ready_timeout;
         let interrupt = self.cfg.interrupt.clone();
@@ -648,10 +646,7 @@ fn leftover_services(ns: &str) -> Vec<String> {
     let Ok(ns) = Namespace::new(ns) else {
         return Vec::new();
     };
-    let node = FloeNode::builder("floe-stack-check")
-        .namespace(ns)
-        .signal_handling(SignalHandlingMode::Disabled)
-        .create();
+    let node = FloeNode::builder("floe-stack-check").namespace(ns).create();
     match node.and_then(|n| n.list_services(Some(&ns))) {
         Ok(services) => services
             .into_iter()
