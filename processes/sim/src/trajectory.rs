@@ -186,7 +186,7 @@ mod tests {
         let mut text = format!("{HEADER}\n").into_bytes();
         let mut poses = Vec::new();
         for _ in 0..30 {
-            write_row(&mut text, &core);
+            write_row(&mut text, &core).unwrap();
             poses.push(core.world().pose());
             core.apply(WheelSpeeds {
                 left: 2.9,

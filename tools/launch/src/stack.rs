@@ -33,7 +33,7 @@ use floe_runtime::{ClockMode, Shutdown};
 use floe_sim::EpisodeSummary;
 use floe_sim::summary::SummaryError;
 use floe_sim::trajectory::{self, PoseRow, TrajectoryError};
-use shared_types::{FloeNode, IpcError, Namespace, NamespaceError, Topic};
+use shared_types::{FloeNode, Namespace, NamespaceError, NodeCreateError, Topic};
 
 use crate::process::{Escalation, ExitDesc, Process, ProcessError, stop_all};
 
@@ -118,7 +118,7 @@ pub enum StackError {
     #[error(transparent)]
     Process(#[from] ProcessError),
     #[error("cannot watch the stack's topics: {0}")]
-    Ipc(#[from] IpcError),
+    Watch(#[from] NodeCreateError),
     #[error("{node} was not ready within {timeout:?} (no publisher on {topic})")]
     NotReady {
         node: Node,
@@ -646,8 +646,14 @@ fn leftover_services(ns: &str) -> Vec<String> {
     let Ok(ns) = Namespace::new(ns) else {
         return Vec::new();
     };
-    let node = FloeNode::builder("floe-stack-check").namespace(ns).create();
-    match node.and_then(|n| n.list_services(Some(&ns))) {
+    let node = match FloeNode::builder("floe-stack-check")
+        .namespace(ns.clone())
+        .create()
+    {
+        Ok(node) => node,
+        Err(e) => return vec![format!("(cannot list the services: {e})")],
+    };
+    match node.list_services(Some(&ns)) {
         Ok(services) => services
             .into_iter()
             .map(|s| format!("{}/{}", s.namespace, s.topic))
