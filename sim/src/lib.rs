@@ -4,7 +4,9 @@
 //! phases, LIDAR noise, wheel slip). No IPC here; `floe-sim` (the process) and the
 //! trainer both use this crate, so the physics lives in one place.
 //!
-//! - [`scenario`]: TOML scenario files and the built-ins ([`builtin`]); [`random_world`].
+//! - [`scenario`]: TOML scenario files and the built-ins ([`builtin`]); [`random_world`];
+//!   [`catalog`]: `Scenario::load` by name, `random:SEED` or path.
+//! - [`rng`]: the one family of random numbers (SplitMix64, PCG) and its pinned streams.
 //! - [`geometry`], [`collision`]: plain math types and exact footprint tests (parry2d).
 //! - [`robot`], [`kinematics`]: the paper's robot, wheel limits, differential drive, odometry.
 //! - [`lidar`], [`world`], [`people`]: ray-cast 360-beam scans, walking people, the world.
@@ -20,6 +22,7 @@
 //! ```
 
 pub mod builtin;
+pub mod catalog;
 pub mod collision;
 pub mod env;
 pub mod episode;
@@ -33,6 +36,7 @@ pub mod path;
 pub mod people;
 pub mod random_world;
 pub mod reward;
+pub mod rng;
 pub mod robot;
 pub mod scenario;
 pub mod trajectory;

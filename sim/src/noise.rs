@@ -5,6 +5,8 @@
 //! `floe-sim` casts all 360; with a counter-based generator, beam 15's noise at tick 100 is
 //! the same number in both, so a policy trained in-process sees exactly the deployed scan.
 //!
+//! The hash is SplitMix64's ([`crate::rng::hash`]), floe's one family of random numbers.
+//!
 //! ```
 //! use sim::noise::{Noise, Stream};
 //! let n = Noise::new(42);
@@ -13,6 +15,8 @@
 //! let u = n.uniform(Stream::People, 0, 0);
 //! assert!((0.0..1.0).contains(&u));
 //! ```
+
+use crate::rng::hash;
 
 /// Independent streams of randomness within one episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,14 +34,6 @@ pub struct Noise {
     seed: u64,
 }
 
-/// SplitMix64's finaliser: a bijective, well-mixing hash of a 64-bit word.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 impl Noise {
     pub const fn new(seed: u64) -> Self {
         Self { seed }
@@ -49,7 +45,7 @@ impl Noise {
 
     /// 64 random bits for (stream, tick, index).
     pub fn bits(&self, stream: Stream, tick: u64, index: u64) -> u64 {
-        mix(mix(mix(self.seed ^ ((stream as u64) << 56)) ^ tick) ^ index)
+        hash(hash(hash(self.seed ^ ((stream as u64) << 56)) ^ tick) ^ index)
     }
 
     /// A uniform number in [0, 1).
@@ -85,6 +81,48 @@ mod tests {
         let var = s2 / k as f64 - mean * mean;
         assert!(mean.abs() < 0.03, "mean {mean}");
         assert!((var - 1.0).abs() < 0.05, "var {var}");
+    }
+
+    /// Computed with the hand-written hash this module used before `rng::hash`: the
+    /// simulator's noise must never change (the shipped evaluation depends on it).
+    #[test]
+    fn every_stream_is_pinned() {
+        let n = Noise::new(42);
+        let pinned = [
+            (
+                Stream::Lidar,
+                0xb6c6_34f6_bc71_aa3f,
+                0x3f32_2dc5,
+                0x3f28_c0e2,
+            ),
+            (
+                Stream::Slip,
+                0x53ff_bfa0_32cf_7931,
+                0x3e55_9b68,
+                0xbf92_fe22,
+            ),
+            (
+                Stream::People,
+                0x4c52_fa8b_bb0d_6681,
+                0x3f10_267d,
+                0x3fe6_3a4b,
+            ),
+            (
+                Stream::Start,
+                0xd0b9_9418_ef82_5694,
+                0x3ed8_dd2a,
+                0xbea1_978e,
+            ),
+        ];
+        for (stream, bits, uniform, gaussian) in pinned {
+            assert_eq!(n.bits(stream, 7, 3), bits, "{stream:?}");
+            assert_eq!(n.uniform(stream, 0, 1).to_bits(), uniform, "{stream:?}");
+            assert_eq!(
+                n.gaussian(stream, 100, 15).to_bits(),
+                gaussian,
+                "{stream:?}"
+            );
+        }
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! `generate(seed)` gives a walled room of 8-14 m a side with 6-14 rectangular blocks (at
 //! least 0.6 m apart, as in the paper), 1-3 people patrolling across the route, and a
 //! start and goal in opposite corners' regions. Every world it returns has a feasible
-//! route (checked with `path::shortest_path`); a draw without one is redrawn.
+//! route (checked with `path::shortest_path`); a draw without one is redrawn. The draws
+//! come from one [`Pcg64Mcg`] stream per seed (see [`crate::rng`]).
 //!
 //! ```
 //! let a = sim::random_world::generate(9);
@@ -12,12 +13,12 @@
 //! assert!(sim::path::shortest_path(&a).is_some());
 //! ```
 
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64Mcg;
+use rand::RngExt;
 
 use crate::collision::rect_rect_distance;
 use crate::geometry::{Pose2, Rect, Vec2};
 use crate::lidar::LidarParams;
+use crate::rng::{Pcg64Mcg, SeedableRng};
 use crate::robot::RobotParams;
 use crate::scenario::{Obstacle, ObstacleKind, PersonSpec, Scenario};
 
@@ -134,6 +135,44 @@ fn draw(rng: &mut Pcg64Mcg, seed: u64) -> Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Computed before the generators moved to `rng`: a seed's world must never change
+    /// (evaluations on `random:N` depend on it).
+    #[test]
+    fn world_9_is_pinned() {
+        let w = generate(9);
+        assert_eq!(
+            (w.width.to_bits(), w.height.to_bits()),
+            (0x4124_1e20, 0x4158_c8b8)
+        );
+        let start = (
+            w.start.x.to_bits(),
+            w.start.y.to_bits(),
+            w.start.theta.to_bits(),
+        );
+        assert_eq!(start, (0x3ffc_9b30, 0x4129_d877, 0xbfbd_1cfa));
+        assert_eq!(
+            (w.goal.x.to_bits(), w.goal.y.to_bits()),
+            (0x410a_2a43, 0x4018_f182)
+        );
+        assert_eq!(w.obstacles.len(), 7);
+        let r = w.obstacles[0].rect;
+        let o0 = [r.center.x, r.center.y, r.size.x, r.size.y, r.yaw].map(f32::to_bits);
+        assert_eq!(
+            o0,
+            [
+                0x405d_4a9e,
+                0x408b_5b94,
+                0x3f22_1508,
+                0x3fbf_a250,
+                0xbf89_f766
+            ]
+        );
+        assert_eq!(w.people.len(), 1);
+        assert_eq!(w.people[0].speed.to_bits(), 0x3ee6_b2ea);
+        let p0 = w.people[0].route[0];
+        assert_eq!((p0.x.to_bits(), p0.y.to_bits()), (0x40ad_bf74, 0x4041_c8d9));
+    }
 
     #[test]
     fn worlds_are_valid_spaced_and_feasible() {

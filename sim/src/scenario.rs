@@ -1,7 +1,8 @@
 //! Scenario files: the world, its obstacles and people, the robot and its sensor, in TOML.
 //!
 //! A scenario is read from a file or picked by name among the built-ins (the paper's
-//! set-ups, embedded from `sim/scenarios/*.toml`), or generated (`random:SEED`). Unknown
+//! set-ups, embedded from `sim/scenarios/*.toml`), or generated (`random:SEED`); the
+//! name resolution, `Scenario::load`, is in [`crate::catalog`]. Unknown
 //! fields are refused; every error names the file, the line and the field at fault.
 //!
 //! ```
@@ -513,38 +514,6 @@ impl Scenario {
             ScenarioError::plain(&name, format!("cannot read the scenario file: {e}"))
         })?;
         Self::from_toml_str(&name, &text)
-    }
-
-    /// A built-in scenario by name, `random:SEED` for a generated world, or else a file path.
-    pub fn load(name_or_path: &str) -> Result<Self, ScenarioError> {
-        if let Some(text) = crate::builtin::toml(name_or_path) {
-            return Self::from_toml_str(name_or_path, text);
-        }
-        if name_or_path == "random" {
-            // A representative generated world: processes that only need the robot's and
-            // sensor's parameters take them from it (they are the same in every random world).
-            return Ok(crate::random_world::generate(0));
-        }
-        if let Some(seed) = name_or_path.strip_prefix("random:") {
-            let seed: u64 = seed.parse().map_err(|_| {
-                ScenarioError::plain(
-                    name_or_path,
-                    "expected random:SEED with a whole-number seed",
-                )
-            })?;
-            return Ok(crate::random_world::generate(seed));
-        }
-        let path = std::path::Path::new(name_or_path);
-        if path.exists() || name_or_path.ends_with(".toml") || name_or_path.contains('/') {
-            return Self::from_file(path);
-        }
-        Err(ScenarioError::plain(
-            name_or_path,
-            format!(
-                "no such scenario: not a built-in ({}), not random:SEED, and no such file",
-                crate::builtin::names().join(", ")
-            ),
-        ))
     }
 
     /// Every static obstacle, the boundary walls included (outside the world's edges).

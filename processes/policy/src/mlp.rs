@@ -29,6 +29,7 @@
 
 use nalgebra::{SMatrix, SVector};
 use sim::observation::OBS_LEN;
+use sim::rng::{SeedableRng, SplitMix64, symmetric};
 use sim::robot::N_ACTIONS;
 
 /// Units per hidden layer.
@@ -78,27 +79,6 @@ pub struct Trace {
     pub q: Output,
 }
 
-/// A tiny deterministic PRNG (SplitMix64) so a seed fixes the initial weights on every
-/// platform without a dependency.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[-a, a)`.
-    pub fn uniform(&mut self, a: f32) -> f32 {
-        let u = (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32; // [0, 1)
-        (2.0 * u - 1.0) * a
-    }
-}
-
 impl Default for Mlp {
     /// The seed-0 network of [`Mlp::new_seeded`].
     fn default() -> Self {
@@ -122,26 +102,27 @@ impl Mlp {
     /// Deterministic initialisation from a seed: hidden layers He-uniform
     /// (`U(-sqrt(6/fan_in), +sqrt(6/fan_in))`, for ReLU), the output layer Xavier-uniform
     /// (`U(-sqrt(6/(fan_in+fan_out)), ...)`), biases zero. Draws come from
-    /// [`SplitMix64`]`(seed)` in the flat parameter order (`w1` row-major, `w2`, `w3`).
+    /// a [`SplitMix64`] seeded with `seed` (see [`sim::rng`]), one [`symmetric`] draw per
+    /// weight in the flat parameter order (`w1` row-major, `w2`, `w3`).
     pub fn new_seeded(seed: u64) -> Self {
-        let mut rng = SplitMix64(seed);
+        let mut rng = SplitMix64::seed_from_u64(seed);
         let mut net = Self::zeros();
         let a1 = (6.0 / OBS_LEN as f32).sqrt();
         let a2 = (6.0 / HIDDEN as f32).sqrt();
         let a3 = (6.0 / (HIDDEN + N_ACTIONS) as f32).sqrt();
         for i in 0..HIDDEN {
             for j in 0..OBS_LEN {
-                net.w1[(i, j)] = rng.uniform(a1);
+                net.w1[(i, j)] = symmetric(&mut rng, a1);
             }
         }
         for i in 0..HIDDEN {
             for j in 0..HIDDEN {
-                net.w2[(i, j)] = rng.uniform(a2);
+                net.w2[(i, j)] = symmetric(&mut rng, a2);
             }
         }
         for i in 0..N_ACTIONS {
             for j in 0..HIDDEN {
-                net.w3[(i, j)] = rng.uniform(a3);
+                net.w3[(i, j)] = symmetric(&mut rng, a3);
             }
         }
         net
@@ -326,6 +307,30 @@ mod tests {
         assert_eq!(describe_param(29), "w1[1,1]");
         assert_eq!(describe_param(1792), "b1[0]");
         assert_eq!(describe_param(PARAMETER_COUNT - 1), "b3[4]");
+    }
+
+    /// Computed with the hand-written SplitMix64 this used before `sim::rng`: a seed's
+    /// network must never change (`floe train --seed S` gives the same policy).
+    #[test]
+    fn seeded_init_is_pinned() {
+        let m = Mlp::new_seeded(7);
+        let w = [
+            m.w1[(0, 0)],
+            m.w1[(63, 27)],
+            m.w2[(0, 0)],
+            m.w3[(0, 0)],
+            m.w3[(4, 63)],
+        ];
+        assert_eq!(
+            w.map(f32::to_bits),
+            [
+                0xbdd0_e444,
+                0xbd7d_92bf,
+                0x3e6e_7775,
+                0xbe76_7edd,
+                0xbe5b_d630
+            ]
+        );
     }
 
     #[test]

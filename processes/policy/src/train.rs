@@ -337,16 +337,17 @@ impl Adam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mlp::{PARAMETER_COUNT, SplitMix64};
+    use crate::mlp::PARAMETER_COUNT;
+    use sim::rng::{SeedableRng, SplitMix64, symmetric};
 
     fn random_obs(rng: &mut SplitMix64) -> [f32; OBS_LEN] {
-        std::array::from_fn(|_| 0.5 + rng.uniform(0.5))
+        std::array::from_fn(|_| 0.5 + symmetric(rng, 0.5))
     }
 
     #[test]
     fn batched_forward_equals_the_single_forward() {
         let net = Mlp::new_seeded(5);
-        let mut rng = SplitMix64(9);
+        let mut rng = SplitMix64::seed_from_u64(9);
         let obs: Vec<[f32; OBS_LEN]> = (0..8).map(|_| random_obs(&mut rng)).collect();
         let mut ws = Workspace::<8>::new();
         ws.load(|j| &obs[j]);
@@ -378,12 +379,12 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
-        let mut rng = SplitMix64(3);
+        let mut rng = SplitMix64::seed_from_u64(3);
         let mut net = Mlp::new_seeded(21);
         // Non-zero biases so their gradients are exercised through active units.
         for s in [net.b1.as_mut_slice(), net.b2.as_mut_slice()] {
             for v in s {
-                *v = rng.uniform(0.1);
+                *v = symmetric(&mut rng, 0.1);
             }
         }
         let obs: Vec<[f32; OBS_LEN]> = (0..6).map(|_| random_obs(&mut rng)).collect();
@@ -446,7 +447,7 @@ mod tests {
     #[test]
     fn two_halves_add_up_to_the_whole_batch() {
         let net = Mlp::new_seeded(8);
-        let mut rng = SplitMix64(1);
+        let mut rng = SplitMix64::seed_from_u64(1);
         let obs: Vec<[f32; OBS_LEN]> = (0..8).map(|_| random_obs(&mut rng)).collect();
         let actions: [usize; 8] = std::array::from_fn(|j| j % 5);
         let targets: [f32; 8] = std::array::from_fn(|j| j as f32 - 3.0);
@@ -476,7 +477,7 @@ mod tests {
         // Fit Q[a] = a-dependent linear function of the input: the loss must fall a lot.
         let mut net = Mlp::new_seeded(2);
         let mut adam = Adam::new(1e-3);
-        let mut rng = SplitMix64(4);
+        let mut rng = SplitMix64::seed_from_u64(4);
         let mut ws = Workspace::<32>::new();
         let mut grads = Mlp::zeros();
         let mut first = None;

@@ -4,12 +4,13 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use floe_policy::mlp::{Mlp, SplitMix64};
+use floe_policy::mlp::Mlp;
 use serde::Serialize;
 use sim::env::Env;
 use sim::geometry::{Pose2, Vec2};
 use sim::lidar::{LidarParams, SCAN_BEAMS, beam_angle};
 use sim::observation::{POLICY_BEAMS, observation};
+use sim::rng::{Rng, SeedableRng, SplitMix64};
 use sim::scenario::Scenario;
 use sim::world::{StaticMap, World};
 
@@ -65,7 +66,7 @@ pub fn sim_figures(b: &Budget) -> Result<SimFigures, String> {
     let n = b.sim_steps as usize;
 
     let mut env = Env::new(scenario.clone());
-    let mut rng = SplitMix64(7);
+    let mut rng = SplitMix64::seed_from_u64(7);
     let mut seed = 1u64;
     env.reset(seed);
     let mut poses: Vec<Pose2> = Vec::with_capacity(n);
@@ -95,7 +96,7 @@ pub fn sim_figures(b: &Budget) -> Result<SimFigures, String> {
 
     // The full scan floe-sim publishes, against 360 bare rays from the same poses.
     let mut env = Env::new(scenario.clone());
-    let mut rng = SplitMix64(11);
+    let mut rng = SplitMix64::seed_from_u64(11);
     let mut seed = 1u64;
     env.reset(seed);
     let mut scan = [0.0f32; SCAN_BEAMS];
@@ -141,7 +142,7 @@ pub struct PolicyFigures {
 /// One DQN learner update on a batch of 64, microseconds (median of batches).
 fn train_step_us(batches: u32) -> f64 {
     use floe_policy::train::{Adam, BATCH, Loss, Workspace, td_grad};
-    let mut rng = SplitMix64(5);
+    let mut rng = SplitMix64::seed_from_u64(5);
     let mut unit = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
     let obs: Vec<[f32; 28]> = (0..BATCH)
         .map(|_| std::array::from_fn(|_| unit()))
@@ -243,7 +244,7 @@ pub fn env_steps_per_s(threads: usize, seconds: f64) -> Result<f64, String> {
                 let scenario = scenario.clone();
                 s.spawn(move || {
                     let mut env = Env::new(scenario);
-                    let mut rng = SplitMix64(100 + t as u64);
+                    let mut rng = SplitMix64::seed_from_u64(100 + t as u64);
                     let mut seed = 1000 * t as u64;
                     env.reset(seed);
                     let start = Instant::now();

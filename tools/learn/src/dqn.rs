@@ -32,6 +32,8 @@ use crate::episodes::Mix;
 use crate::replay::{Replay, Transition};
 use crate::run::{Progress, Score, Stats, Validation};
 use crate::shaping::{Shaper, Shaping};
+use sim::rng::SeedableRng;
+
 use crate::{SplitMix64, below, epsilon, mix, unit};
 
 const LANES: usize = 2;
@@ -252,13 +254,13 @@ pub fn train(
         *next_episode += 1;
         let mut env = Env::new(spec.scenario);
         let obs = env.reset(spec.seed);
-        let shaper = Shaper::new(cfg.shaping, spec.prepared, &env);
+        let shaper = Shaper::new(cfg.shaping, spec.prepared.field.clone(), &env);
         Lane {
             env,
             shaper,
             label: spec.label,
             obs,
-            rng: SplitMix64(mix(cfg.seed ^ 0xAC7, l as u64)),
+            rng: SplitMix64::seed_from_u64(mix(cfg.seed ^ 0xAC7, l as u64)),
             epsilon: cfg.eps_start,
             ep_return: 0.0,
             ep_steps: 0,
@@ -273,7 +275,7 @@ pub fn train(
     };
     let lanes: [Mutex<Lane>; LANES] =
         std::array::from_fn(|l| Mutex::new(new_lane(mix_, l, &mut next_episode)));
-    let mut batch_rng = SplitMix64(mix(cfg.seed, 0xBA7C));
+    let mut batch_rng = SplitMix64::seed_from_u64(mix(cfg.seed, 0xBA7C));
     let mut stats = Stats::default();
     let mut progress = Progress::new(quiet);
     let mut best: Option<(u64, Score, Mlp)> = None;

@@ -19,6 +19,9 @@ use std::sync::Arc;
 use sim::geometry::{Pose2, Vec2, wrap_angle};
 use sim::scenario::Scenario;
 
+use sim::rng::SeedableRng;
+
+use crate::shaping::GeoField;
 use crate::{SplitMix64, TRAIN_SEED_BIT, TRAIN_WORLD_BASE, below, mix, unit};
 
 /// How starts are drawn.
@@ -48,7 +51,7 @@ pub struct Prepared {
     pub scenario: Scenario,
     pub path: Vec<Vec2>,
     /// The geodesic distance-to-goal field (for `--shaping geodesic`).
-    pub field: crate::shaping::GeoField,
+    pub field: Arc<GeoField>,
 }
 
 impl Prepared {
@@ -56,7 +59,7 @@ impl Prepared {
         let path = sim::path::shortest_path(&scenario)
             .map(|p| p.points)
             .unwrap_or_default();
-        let field = crate::shaping::GeoField::new(&scenario);
+        let field = Arc::new(GeoField::new(&scenario));
         Self {
             scenario,
             path,
@@ -174,7 +177,7 @@ impl Mix {
     /// The spec of training episode `episode` of a run seeded `train_seed`. Deterministic
     /// in `(train_seed, episode)` alone.
     pub fn episode(&mut self, train_seed: u64, episode: u64) -> EpisodeSpec {
-        let mut rng = SplitMix64(mix(train_seed, episode));
+        let mut rng = SplitMix64::seed_from_u64(mix(train_seed, episode));
         let total: f32 = self.sources.iter().map(|(_, w)| w).sum();
         let mut pick = unit(&mut rng) * total;
         let mut index = self.sources.len() - 1;
@@ -274,6 +277,35 @@ mod tests {
         assert!(counts["paper-case2"] > counts["paper-case1"]);
         assert!(counts["random"] > 20);
         assert_ne!(a.episode(5, 0).seed, a.episode(6, 0).seed);
+    }
+
+    /// Computed before the trainers' generator moved to `sim::rng`: the episodes of a
+    /// seed must never change (`floe train --seed S` gives the same policy).
+    #[test]
+    fn first_episodes_are_pinned() {
+        let list = ["paper-case1,paper-case2,random".to_string()];
+        let mut mix = Mix::parse(&list, 500, StartParams::default()).unwrap();
+        let pinned = [
+            (
+                0xd421_f54b_53ed_8ae5,
+                [0x3f45_cafb, 0x3f91_c187, 0x3ee5_8c55],
+            ),
+            (
+                0x9d87_f8be_855c_45d2,
+                [0x3f8a_edc6, 0x3f4d_ed66, 0x3f3d_0207],
+            ),
+            (
+                0xf78d_e5ad_9dd6_1d83,
+                [0x3f7c_7ad9, 0x3f5c_dcae, 0x3f03_cfe2],
+            ),
+        ];
+        for (e, (seed, start)) in pinned.into_iter().enumerate() {
+            let spec = mix.episode(1, e as u64);
+            let s = spec.scenario.start;
+            assert_eq!(spec.label, "paper-case2");
+            assert_eq!(spec.seed, seed, "episode {e}");
+            assert_eq!([s.x, s.y, s.theta].map(f32::to_bits), start, "episode {e}");
+        }
     }
 
     #[test]

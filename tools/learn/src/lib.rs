@@ -22,7 +22,7 @@ pub mod replay;
 pub mod run;
 pub mod shaping;
 
-pub use floe_policy::mlp::SplitMix64;
+pub use sim::rng::{SplitMix64, below, unit};
 
 /// Training episode seeds have this bit set; evaluation seeds should not.
 pub const TRAIN_SEED_BIT: u64 = 1 << 63;
@@ -30,20 +30,9 @@ pub const TRAIN_SEED_BIT: u64 = 1 << 63;
 /// Random worlds drawn for training have seeds at or above this.
 pub const TRAIN_WORLD_BASE: u64 = 1 << 40;
 
-/// A well-mixed 64-bit hash of two values (SplitMix64's finaliser).
-pub fn mix(a: u64, b: u64) -> u64 {
-    SplitMix64(a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64()
-}
-
-/// Uniform in `[0, 1)`.
-pub fn unit(rng: &mut SplitMix64) -> f32 {
-    (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-}
-
-/// Uniform integer in `0..n` (`n > 0`).
-pub fn below(rng: &mut SplitMix64, n: usize) -> usize {
-    ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n.max(1)
-}
+/// A well-mixed 64-bit hash of two values: how the trainers derive their streams' seeds
+/// from the training seed ([`sim::rng::hash_pair`]).
+pub use sim::rng::hash_pair as mix;
 
 /// The epsilon of the paper's Table 2 schedule after `episodes` finished episodes:
 /// `max(min, start * decay^episodes)`.
@@ -78,14 +67,7 @@ mod tests {
     }
 
     #[test]
-    fn rng_helpers_stay_in_range() {
-        let mut r = SplitMix64(1);
-        for _ in 0..10_000 {
-            assert!(below(&mut r, 5) < 5);
-            let u = unit(&mut r);
-            assert!((0.0..1.0).contains(&u));
-        }
-        assert_ne!(mix(1, 2), mix(2, 1));
+    fn timestamps_are_rfc3339() {
         assert!(now_rfc3339().ends_with('Z') && now_rfc3339().len() == 20);
     }
 }

@@ -19,6 +19,8 @@ use sim::robot::N_ACTIONS;
 use crate::episodes::Mix;
 use crate::run::{Progress, Score, Stats, Validation};
 use crate::shaping::{Shaper, Shaping};
+use sim::rng::SeedableRng;
+
 use crate::{SplitMix64, below, epsilon, mix, unit};
 
 /// Q-learning's settings.
@@ -108,7 +110,7 @@ pub fn train(
     checkpoint: &mut dyn FnMut(u64, u64, &QTable),
 ) -> TrainedQl {
     let mut table = QTable::new(0.0);
-    let mut rng = SplitMix64(mix(cfg.seed, 0x7AB1E));
+    let mut rng = SplitMix64::seed_from_u64(mix(cfg.seed, 0x7AB1E));
     let mut stats = Stats::default();
     let mut progress = Progress::new(quiet);
     let mut best: Option<(u64, Score, QTable)> = None;
@@ -122,7 +124,7 @@ pub fn train(
         let spec = mix_.episode(cfg.seed, episode);
         let mut env = Env::new(spec.scenario);
         let mut s = state_index(&env.reset(spec.seed));
-        let mut shaper = Shaper::new(cfg.shaping, spec.prepared, &env);
+        let mut shaper = Shaper::new(cfg.shaping, spec.prepared.field.clone(), &env);
         let (mut ret, mut steps) = (0.0f32, 0u64);
         let outcome = loop {
             let q = table.q(s);

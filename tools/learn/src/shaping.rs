@@ -28,6 +28,7 @@
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
@@ -245,23 +246,20 @@ impl Shaping {
 /// Turns the `Env`'s reward into the learner's for one episode.
 #[derive(Debug, Clone)]
 pub struct Shaper {
-    field: Option<std::sync::Arc<crate::episodes::Prepared>>,
+    field: Option<Arc<GeoField>>,
     beta: f32,
     d_prev: f32,
     g_prev: f32,
 }
 
 impl Shaper {
-    /// For an episode on `prepared` that `env` has just been reset into.
-    pub fn new(
-        shaping: Shaping,
-        prepared: std::sync::Arc<crate::episodes::Prepared>,
-        env: &sim::env::Env,
-    ) -> Self {
+    /// For an episode whose scenario has the distance field `field`, which `env` has just
+    /// been reset into.
+    pub fn new(shaping: Shaping, field: Arc<GeoField>, env: &sim::env::Env) -> Self {
         let p = env.world().pose().position();
-        let field = (shaping == Shaping::Geodesic).then_some(prepared);
+        let field = (shaping == Shaping::Geodesic).then_some(field);
         Self {
-            g_prev: field.as_ref().map_or(0.0, |f| f.field.at(p)),
+            g_prev: field.as_ref().map_or(0.0, |f| f.at(p)),
             field,
             beta: sim::reward::RewardParams::default().beta_target,
             d_prev: env.world().distance_to_goal(),
@@ -274,7 +272,7 @@ impl Shaper {
             return step.reward;
         };
         let d = env.world().distance_to_goal();
-        let g = f.field.at(env.world().pose().position());
+        let g = f.at(env.world().pose().position());
         let r = if step.outcome == sim::episode::Outcome::Running {
             step.reward + self.beta * ((self.g_prev - g) - (self.d_prev - d))
         } else {
