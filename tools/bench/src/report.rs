@@ -155,38 +155,24 @@ fn ipc_targets(ipc: &[IpcRow], v: &mut Vec<Target>) {
     });
 }
 
-/// Left-aligned first `left` columns, right-aligned others, two spaces apart.
+/// Left-aligned first `left` columns, right-aligned others, two spaces apart, indented
+/// by two (a borderless comfy-table).
 pub fn table(headers: &[&str], rows: &[Vec<String>], left: usize) -> String {
-    let n = headers.len();
-    let mut w: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
-    for r in rows {
-        for (i, c) in r.iter().enumerate().take(n) {
-            w[i] = w[i].max(c.chars().count());
-        }
+    let mut t = comfy_table::Table::new();
+    t.load_style(comfy_table::presets::NOTHING)
+        .set_header(headers.to_vec())
+        .add_rows(rows.iter().map(|r| r.iter().take(headers.len())));
+    for (i, column) in t.column_iter_mut().enumerate() {
+        // One space each side, and one more before the first column: two between columns.
+        column.set_padding((if i == 0 { 2 } else { 1 }, 1));
+        column.set_cell_alignment(if i < left {
+            comfy_table::CellAlignment::Left
+        } else {
+            comfy_table::CellAlignment::Right
+        });
     }
-    let mut out = String::new();
-    let line = |cells: Vec<&str>, out: &mut String| {
-        let mut s = String::from("  ");
-        for (i, c) in cells.iter().enumerate() {
-            let pad = w[i].saturating_sub(c.chars().count());
-            if i > 0 {
-                s.push_str("  ");
-            }
-            if i < left {
-                s.push_str(c);
-                s.extend(std::iter::repeat_n(' ', pad));
-            } else {
-                s.extend(std::iter::repeat_n(' ', pad));
-                s.push_str(c);
-            }
-        }
-        out.push_str(s.trim_end());
-        out.push('\n');
-    };
-    line(headers.to_vec(), &mut out);
-    for r in rows {
-        line(r.iter().map(String::as_str).collect(), &mut out);
-    }
+    let mut out = t.trim_fmt();
+    out.push('\n');
     out
 }
 

@@ -163,14 +163,9 @@ impl RunReport {
 
     /// The summary table: each process, its restarts, how it ended, how long it ran.
     pub fn table(&self) -> String {
-        let w = self
-            .processes
-            .iter()
-            .map(|p| p.name.len())
-            .max()
-            .unwrap_or(7)
-            .max(7);
-        let mut s = format!("{:w$}  restarts  {:<22}  run time\n", "process", "exit");
+        let mut t = comfy_table::Table::new();
+        t.load_style(comfy_table::presets::NOTHING)
+            .set_header(["process", "restarts", "exit", "run time"]);
         for p in &self.processes {
             let exit = match p.exit {
                 Some(e) => e.to_string(),
@@ -181,14 +176,23 @@ impl RunReport {
             } else {
                 exit
             };
-            s.push_str(&format!(
-                "{:w$}  {:>8}  {:<22}  {:.1} s\n",
-                p.name,
-                p.restarts,
-                exit,
-                p.run_time.as_secs_f64()
+            let run_time = format!("{:.1} s", p.run_time.as_secs_f64());
+            t.add_row([p.name.clone(), p.restarts.to_string(), exit, run_time]);
+        }
+        for (i, column) in t.column_iter_mut().enumerate() {
+            // Two spaces between columns, none before the first.
+            column.set_padding((0, 2));
+            if i == 1 {
+                column.set_cell_alignment(comfy_table::CellAlignment::Right);
+            }
+        }
+        if let Some(exit) = t.column_mut(2) {
+            exit.set_constraint(comfy_table::ColumnConstraint::LowerBoundary(
+                comfy_table::Width::Fixed(24),
             ));
         }
+        let mut s = t.trim_fmt();
+        s.push('\n');
         s.push_str(&self.reason());
         s
     }

@@ -13,6 +13,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use shared_types::runtime::ClockMode;
 use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, Pose2D, Topic};
@@ -237,6 +238,15 @@ fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
     let mut last_ticks = (Instant::now(), 0u64);
     let mut rate = 0.0;
     let (mut st, mut pose, mut nearest) = (None::<EpisodeStatus>, None::<Pose2D>, f32::NAN);
+    // On a terminal, one line redrawn in place (indicatif keeps it below the children's
+    // output); otherwise plain lines.
+    let bar = tty.then(|| {
+        let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template("{msg}") {
+            bar.set_style(style);
+        }
+        bar
+    });
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
         if let Ok(Some(s)) = episodes.latest() {
@@ -269,8 +279,8 @@ fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
             s.e2e_p50_us,
             s.e2e_p99_us
         );
-        if tty {
-            eprint!("\r{line}\x1b[K");
+        if let Some(bar) = &bar {
+            bar.set_message(line);
         } else if last_print.elapsed() >= Duration::from_secs(1)
             && started.elapsed() > Duration::from_millis(500)
         {
@@ -278,8 +288,8 @@ fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
             last_print = Instant::now();
         }
     }
-    if tty {
-        eprint!("\r\x1b[K");
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
     }
 }
 

@@ -15,11 +15,10 @@
 //! on the thread count or on timing: the same seed gives the same network, bit for bit
 //! (`--threads 1` computes the same thing on one core).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Barrier, Mutex, RwLock};
+use std::sync::atomic::AtomicBool;
 
 use floe_policy::Policy;
-use floe_policy::file::{LoadedPolicy, TrainingInfo};
+use floe_policy::file::LoadedPolicy;
 use floe_policy::mlp::Mlp;
 use floe_policy::train::{Adam, BATCH, Loss, Workspace, td_grad};
 use serde_json::{Map, Value, json};
@@ -28,13 +27,14 @@ use sim::episode::Outcome;
 use sim::observation::OBS_LEN;
 use sim::robot::N_ACTIONS;
 
-use crate::episodes::Mix;
+use crate::episodes::{EpisodeSpec, Mix};
 use crate::replay::{Replay, Transition};
-use crate::run::{Progress, Score, Stats, Validation};
+use crate::run::Validation;
 use crate::shaping::{Shaper, Shaping};
 use sim::rng::SeedableRng;
 
-use crate::{SplitMix64, below, epsilon, mix, unit};
+use crate::trainer::{self, Algorithm, Checkpoint, Finished, LoopConfig, Session, Trained};
+use crate::{SplitMix64, below, mix, unit};
 
 const LANES: usize = 2;
 const HALF: usize = BATCH / LANES;
@@ -119,24 +119,6 @@ impl DqnConfig {
         v.as_object().cloned().unwrap_or_default()
     }
 }
-
-/// What a training run produced.
-#[derive(Debug)]
-pub struct Trained {
-    /// The network to ship: the best validated one (or the last without validation).
-    pub net: Mlp,
-    /// The network at the end of training.
-    pub last: Mlp,
-    pub stats: Stats,
-    pub updates: u64,
-    pub best: Option<(u64, Score)>,
-    pub interrupted: bool,
-    pub wall_s: f64,
-}
-
-/// Checkpoint hook: called with (episodes done, env steps so far, current network) from
-/// phase B after every episode.
-pub type Checkpoint<'a> = &'a mut dyn FnMut(u64, u64, &Mlp);
 
 struct Learner {
     online: Mlp,
@@ -228,40 +210,70 @@ fn phase_a(cfg: &DqnConfig, learner: &Learner, lane: &mut Lane, half: usize) {
     lane.finished = step.done.then_some(step.outcome);
 }
 
-/// Trains a DQN. `stop` (Ctrl-C) ends it early with what it has.
-pub fn train(
-    cfg: &DqnConfig,
-    mix_: &mut Mix,
-    validation: &Validation,
-    stop: &AtomicBool,
-    quiet: bool,
-    checkpoint: Checkpoint<'_>,
-) -> Trained {
-    let net = Mlp::new_seeded(mix(cfg.seed, 0x0E7));
-    let learner = RwLock::new(Learner {
-        target: net.clone(),
-        online: net,
-        adam: Adam::new(cfg.learning_rate),
-        replay: Replay::new(cfg.replay_capacity),
-        batch: [0; BATCH],
-        has_batch: false,
-        updates: 0,
-        gsum: Mlp::zeros(),
-    });
-    let mut next_episode = 0u64;
-    let new_lane = |mix_: &mut Mix, l: usize, next_episode: &mut u64| {
-        let spec = mix_.episode(cfg.seed, *next_episode);
-        *next_episode += 1;
+/// Deep Q-learning as an [`Algorithm`] of the shared loop: two lanes, phase A in
+/// [`Algorithm::act`], phase B in [`Algorithm::update`].
+pub struct Dqn<'c> {
+    cfg: &'c DqnConfig,
+    learner: Learner,
+    /// Created by the first [`Algorithm::begin`] of each lane; kept (with its buffers and
+    /// its exploration stream) from episode to episode.
+    lanes: Vec<Lane>,
+    batch_rng: SplitMix64,
+    loss_ema: f32,
+    round: u64,
+}
+
+impl<'c> Dqn<'c> {
+    /// A fresh learner: the online and target networks seeded from `cfg.seed`.
+    pub fn new(cfg: &'c DqnConfig) -> Self {
+        let net = Mlp::new_seeded(mix(cfg.seed, 0x0E7));
+        Self {
+            cfg,
+            learner: Learner {
+                target: net.clone(),
+                online: net,
+                adam: Adam::new(cfg.learning_rate),
+                replay: Replay::new(cfg.replay_capacity),
+                batch: [0; BATCH],
+                has_batch: false,
+                updates: 0,
+                gsum: Mlp::zeros(),
+            },
+            lanes: Vec::with_capacity(LANES),
+            batch_rng: SplitMix64::seed_from_u64(mix(cfg.seed, 0xBA7C)),
+            loss_ema: 0.0,
+            round: 0,
+        }
+    }
+}
+
+impl Algorithm for Dqn<'_> {
+    type Policy = Mlp;
+    const NAME: &'static str = "dqn";
+    const LANES: usize = LANES;
+
+    fn begin(&mut self, lane: usize, spec: EpisodeSpec, epsilon: f32) {
         let mut env = Env::new(spec.scenario);
         let obs = env.reset(spec.seed);
-        let shaper = Shaper::new(cfg.shaping, spec.prepared.field.clone(), &env);
-        Lane {
+        let shaper = Shaper::new(self.cfg.shaping, spec.prepared.field.clone(), &env);
+        if let Some(l) = self.lanes.get_mut(lane) {
+            // Keep the lane's buffers and stream; replace the episode.
+            l.env = env;
+            l.shaper = shaper;
+            l.label = spec.label;
+            l.obs = obs;
+            l.epsilon = epsilon;
+            l.ep_return = 0.0;
+            l.ep_steps = 0;
+            return;
+        }
+        self.lanes.push(Lane {
             env,
             shaper,
             label: spec.label,
             obs,
-            rng: SplitMix64::seed_from_u64(mix(cfg.seed ^ 0xAC7, l as u64)),
-            epsilon: cfg.eps_start,
+            rng: SplitMix64::seed_from_u64(mix(self.cfg.seed ^ 0xAC7, lane as u64)),
+            epsilon,
             ep_return: 0.0,
             ep_steps: 0,
             pending: None,
@@ -271,167 +283,124 @@ pub fn train(
             grads: Mlp::zeros(),
             has_grad: false,
             loss: 0.0,
-        }
-    };
-    let lanes: [Mutex<Lane>; LANES] =
-        std::array::from_fn(|l| Mutex::new(new_lane(mix_, l, &mut next_episode)));
-    let mut batch_rng = SplitMix64::seed_from_u64(mix(cfg.seed, 0xBA7C));
-    let mut stats = Stats::default();
-    let mut progress = Progress::new(quiet);
-    let mut best: Option<(u64, Score, Mlp)> = None;
-    let mut interrupted = false;
-    let mut loss_ema = 0.0f32;
-    let mut round = 0u64;
-    let threads = cfg.threads.clamp(1, 2);
-    let barrier = Barrier::new(threads);
-    let done = AtomicBool::new(false);
+        });
+    }
 
-    let mut phase_b = || -> bool {
-        let mut guard = learner.write().unwrap_or_else(|e| e.into_inner());
-        let l = &mut *guard;
-        let mut ln: Vec<_> = lanes
-            .iter()
-            .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()))
-            .collect();
-        if ln.iter().all(|x| x.has_grad) {
-            l.gsum.copy_from(&ln[0].grads);
-            l.gsum.add_assign(&ln[1].grads);
+    /// Phase A: every lane's half gradient and step, lane 1 on a second thread with
+    /// `threads: 2` (the same numbers either way).
+    fn act(&mut self) {
+        let (cfg, learner) = (self.cfg, &self.learner);
+        match self.lanes.as_mut_slice() {
+            [a, b] if cfg.threads >= 2 => std::thread::scope(|s| {
+                s.spawn(|| phase_a(cfg, learner, b, 1));
+                phase_a(cfg, learner, a, 0);
+            }),
+            lanes => {
+                for (i, lane) in lanes.iter_mut().enumerate() {
+                    phase_a(cfg, learner, lane, i);
+                }
+            }
+        }
+    }
+
+    /// Phase B.
+    fn update(&mut self, session: &mut Session<'_, Mlp>) {
+        let cfg = self.cfg;
+        let l = &mut self.learner;
+        if self.lanes.len() == LANES && self.lanes.iter().all(|x| x.has_grad) {
+            l.gsum.copy_from(&self.lanes[0].grads);
+            l.gsum.add_assign(&self.lanes[1].grads);
             l.adam.step(&mut l.online, &l.gsum);
             l.updates += 1;
-            loss_ema = 0.999 * loss_ema + 0.001 * (ln[0].loss + ln[1].loss);
+            self.loss_ema =
+                0.999 * self.loss_ema + 0.001 * (self.lanes[0].loss + self.lanes[1].loss);
             if l.updates.is_multiple_of(cfg.target_update.max(1)) {
                 l.target.copy_from(&l.online);
             }
         }
-        for (i, lane) in ln.iter_mut().enumerate() {
+        for i in 0..self.lanes.len() {
+            let l = &mut self.learner;
+            let lane = &mut self.lanes[i];
             if let Some(t) = lane.pending.take() {
                 l.replay.push(t);
-                stats.env_steps += 1;
+                session.count_steps(1);
             }
             if let Some(outcome) = lane.finished.take() {
-                let wall = progress.elapsed_s();
-                let row = stats
-                    .record(
-                        &lane.label,
-                        outcome,
-                        lane.ep_steps,
-                        lane.ep_return,
-                        lane.epsilon,
-                        l.updates,
-                        wall,
-                    )
-                    .clone();
-                let extra = format!("  loss {loss_ema:.4}  updates {}", l.updates);
-                progress.show("dqn", &row, cfg.episodes, &extra, false);
-                let mut fresh = new_lane(mix_, i, &mut next_episode);
-                fresh.rng = lane.rng.clone();
-                fresh.epsilon =
-                    epsilon(cfg.eps_start, cfg.eps_decay, cfg.eps_min, stats.episodes());
-                // Keep the lane's buffers; replace the episode.
-                lane.env = fresh.env;
-                lane.shaper = fresh.shaper;
-                lane.label = fresh.label;
-                lane.obs = fresh.obs;
-                lane.epsilon = fresh.epsilon;
-                lane.ep_return = 0.0;
-                lane.ep_steps = 0;
-                let n = stats.episodes();
-                validation.keep_best(
-                    cfg.validate_every,
-                    n,
-                    &l.online,
-                    Policy::Dqn,
-                    quiet,
-                    &mut best,
-                );
-                checkpoint(n, stats.env_steps, &l.online);
+                let extra = format!("  loss {:.4}  updates {}", self.loss_ema, l.updates);
+                let finished = Finished {
+                    label: &lane.label,
+                    outcome,
+                    steps: lane.ep_steps,
+                    episode_return: lane.ep_return,
+                    epsilon: lane.epsilon,
+                };
+                session.finish(finished, l.updates, &l.online, &extra);
+                if let Some((spec, eps)) = session.next_episode() {
+                    self.begin(i, spec, eps);
+                }
             }
         }
-        round += 1;
+        let l = &mut self.learner;
+        self.round += 1;
         l.has_batch = false;
-        if l.replay.len() >= cfg.train_start.max(1) && round.is_multiple_of(cfg.update_every.max(1))
+        if l.replay.len() >= cfg.train_start.max(1)
+            && self.round.is_multiple_of(cfg.update_every.max(1))
         {
             for k in 0..BATCH {
-                l.batch[k] = below(&mut batch_rng, l.replay.len());
+                l.batch[k] = below(&mut self.batch_rng, l.replay.len());
             }
             l.has_batch = true;
         }
-        if stop.load(Ordering::Relaxed) {
-            interrupted = true;
-            return true;
-        }
-        stats.episodes() >= cfg.episodes
-    };
-
-    std::thread::scope(|s| {
-        if threads == 2 {
-            s.spawn(|| {
-                loop {
-                    {
-                        let l = learner.read().unwrap_or_else(|e| e.into_inner());
-                        let mut lane = lanes[1].lock().unwrap_or_else(|e| e.into_inner());
-                        phase_a(cfg, &l, &mut lane, 1);
-                    }
-                    barrier.wait();
-                    barrier.wait();
-                    if done.load(Ordering::Acquire) {
-                        break;
-                    }
-                }
-            });
-        }
-        loop {
-            {
-                let l = learner.read().unwrap_or_else(|e| e.into_inner());
-                for (i, lane) in lanes
-                    .iter()
-                    .enumerate()
-                    .take(if threads == 2 { 1 } else { LANES })
-                {
-                    let mut lane = lane.lock().unwrap_or_else(|e| e.into_inner());
-                    phase_a(cfg, &l, &mut lane, i);
-                }
-            }
-            barrier.wait();
-            let finished = phase_b();
-            done.store(finished, Ordering::Release);
-            barrier.wait();
-            if finished {
-                break;
-            }
-        }
-    });
-    let wall_s = progress.elapsed_s();
-    let l = learner.into_inner().unwrap_or_else(|e| e.into_inner());
-    if let Some(row) = stats.rows.last() {
-        progress.show("dqn", row, cfg.episodes, "", true);
     }
-    let (net, best) = match best {
-        Some((n, score, net)) => (net, Some((n, score))),
-        None => (l.online.clone(), None),
-    };
-    Trained {
-        net,
-        last: l.online,
-        stats,
-        updates: l.updates,
-        best,
-        interrupted,
-        wall_s,
+
+    fn policy(&self) -> &Mlp {
+        &self.learner.online
+    }
+
+    fn updates(&self) -> u64 {
+        self.learner.updates
+    }
+
+    fn as_policy(policy: Mlp) -> Policy {
+        Policy::Dqn(policy)
+    }
+
+    fn saved(policy: Mlp) -> LoadedPolicy {
+        LoadedPolicy::Dqn(policy)
     }
 }
 
-/// The training info for the policy file's header.
-pub fn training_info(cfg: &DqnConfig, mix_: &Mix, t: &Trained) -> TrainingInfo {
-    TrainingInfo {
-        seed: cfg.seed,
-        episodes: t.stats.episodes(),
-        env_steps: t.stats.env_steps,
-        scenarios: mix_.names().to_vec(),
+impl DqnConfig {
+    /// The shared loop's settings.
+    pub fn loop_config(&self) -> LoopConfig {
+        LoopConfig {
+            episodes: self.episodes,
+            seed: self.seed,
+            eps_start: self.eps_start,
+            eps_decay: self.eps_decay,
+            eps_min: self.eps_min,
+            validate_every: self.validate_every,
+        }
     }
 }
 
-/// The file for a trained DQN.
-pub fn loaded(t: &Trained) -> LoadedPolicy {
-    LoadedPolicy::Dqn(t.net.clone())
+/// Trains a DQN with the shared loop. `stop` (Ctrl-C) ends it early with what it has.
+pub fn train(
+    cfg: &DqnConfig,
+    mix_: &mut Mix,
+    validation: &Validation,
+    stop: &AtomicBool,
+    quiet: bool,
+    checkpoint: Checkpoint<'_, Mlp>,
+) -> Trained<Mlp> {
+    let mut dqn = Dqn::new(cfg);
+    trainer::train(
+        &mut dqn,
+        &cfg.loop_config(),
+        mix_,
+        validation,
+        stop,
+        quiet,
+        checkpoint,
+    )
 }

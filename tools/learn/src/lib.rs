@@ -5,8 +5,11 @@
 //!   scenarios and/or the random-world generator), its seed, and a start pose.
 //! - [`dqn`]: Deep Q-learning (the paper's Algorithm 2) on two threads in lockstep.
 //! - [`ql`]: tabular Q-learning (Algorithm 1) on `floe_policy::qtable`'s discretisation.
-//! - [`run`]: what both trainers share: the episode statistics, the progress line, the
-//!   learning curve (CSV and PNG), checkpoints, validation and the policy file.
+//! - [`trainer`]: the one training loop both run (episode drawing, validation,
+//!   checkpoints, Ctrl-C, progress), each algorithm an [`trainer::Algorithm`].
+//! - [`run`]: the loop's pieces: the episode statistics, the progress bar, the learning
+//!   curve (CSV and PNG), validation and the policy file.
+//! - [`shaping`]: the geodesic progress reward the learners are paid.
 //! - [`eval`]: `floe eval`: policies x scenarios x seeds, in-process or through the four
 //!   real processes, the report and the trajectory pictures.
 //!
@@ -21,6 +24,7 @@ pub mod ql;
 pub mod replay;
 pub mod run;
 pub mod shaping;
+pub mod trainer;
 
 pub use sim::rng::{SplitMix64, below, unit};
 

@@ -8,20 +8,23 @@
 //! network: the floor is reached after ~3000 episodes), 20 000 episodes. Validation and
 //! best-policy selection are the DQN's.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use floe_policy::Policy;
+use floe_policy::file::LoadedPolicy;
 use floe_policy::qtable::{QTable, state_index};
 use serde_json::{Map, Value, json};
 use sim::env::Env;
+use sim::episode::Outcome;
 use sim::robot::N_ACTIONS;
 
-use crate::episodes::Mix;
-use crate::run::{Progress, Score, Stats, Validation};
+use crate::episodes::{EpisodeSpec, Mix};
+use crate::run::Validation;
 use crate::shaping::{Shaper, Shaping};
 use sim::rng::SeedableRng;
 
-use crate::{SplitMix64, below, epsilon, mix, unit};
+use crate::trainer::{self, Algorithm, Checkpoint, Finished, LoopConfig, Session, Trained};
+use crate::{SplitMix64, below, mix, unit};
 
 /// Q-learning's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,17 +77,6 @@ impl QlConfig {
     }
 }
 
-/// A trained table.
-#[derive(Debug)]
-pub struct TrainedQl {
-    pub table: QTable,
-    pub last: QTable,
-    pub stats: Stats,
-    pub best: Option<(u64, Score)>,
-    pub interrupted: bool,
-    pub wall_s: f64,
-}
-
 fn greedy(q: &[f32; N_ACTIONS], rng: &mut SplitMix64) -> usize {
     let m = q.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let ties = q.iter().filter(|&&v| v == m).count();
@@ -100,99 +92,166 @@ fn greedy(q: &[f32; N_ACTIONS], rng: &mut SplitMix64) -> usize {
     0
 }
 
-/// Trains a Q table.
+/// The one lane's episode in progress.
+struct Episode {
+    env: Env,
+    shaper: Shaper,
+    label: String,
+    state: usize,
+    epsilon: f32,
+    ep_return: f32,
+    steps: u64,
+    finished: Option<Outcome>,
+}
+
+/// Tabular Q-learning as an [`Algorithm`] of the shared loop: one lane, the table updated
+/// after every step.
+pub struct Ql<'c> {
+    cfg: &'c QlConfig,
+    table: QTable,
+    rng: SplitMix64,
+    episode: Option<Episode>,
+    /// Table updates so far (one per environment step).
+    updates: u64,
+}
+
+impl<'c> Ql<'c> {
+    /// A zero table and the exploration stream seeded from `cfg.seed`.
+    pub fn new(cfg: &'c QlConfig) -> Self {
+        Self {
+            cfg,
+            table: QTable::new(0.0),
+            rng: SplitMix64::seed_from_u64(mix(cfg.seed, 0x7AB1E)),
+            episode: None,
+            updates: 0,
+        }
+    }
+}
+
+impl Algorithm for Ql<'_> {
+    type Policy = QTable;
+    const NAME: &'static str = "ql";
+    const LANES: usize = 1;
+
+    fn begin(&mut self, _lane: usize, spec: EpisodeSpec, epsilon: f32) {
+        let mut env = Env::new(spec.scenario);
+        let state = state_index(&env.reset(spec.seed));
+        let shaper = Shaper::new(self.cfg.shaping, spec.prepared.field.clone(), &env);
+        self.episode = Some(Episode {
+            env,
+            shaper,
+            label: spec.label,
+            state,
+            epsilon,
+            ep_return: 0.0,
+            steps: 0,
+            finished: None,
+        });
+    }
+
+    /// Acts epsilon-greedily, steps, and applies the Q-learning update at once.
+    fn act(&mut self) {
+        let Some(ep) = self.episode.as_mut().filter(|e| e.finished.is_none()) else {
+            return;
+        };
+        let s = ep.state;
+        let q = self.table.q(s);
+        let a = if unit(&mut self.rng) < ep.epsilon {
+            below(&mut self.rng, N_ACTIONS)
+        } else {
+            greedy(&q, &mut self.rng)
+        };
+        let st = ep.env.step(a);
+        let s2 = state_index(&st.obs);
+        let next = if st.done {
+            0.0
+        } else {
+            self.table
+                .q(s2)
+                .iter()
+                .copied()
+                .fold(f32::NEG_INFINITY, f32::max)
+        };
+        if let Some(row) = self.table.q_mut(s) {
+            let r = ep.shaper.reward(&ep.env, &st);
+            row[a] += self.cfg.alpha * (r + self.cfg.gamma * next - row[a]);
+        }
+        self.updates += 1;
+        ep.ep_return += st.reward;
+        ep.steps += 1;
+        ep.state = s2;
+        ep.finished = st.done.then_some(st.outcome);
+    }
+
+    fn update(&mut self, session: &mut Session<'_, QTable>) {
+        let Some(ep) = self.episode.as_mut() else {
+            return;
+        };
+        session.count_steps(1);
+        if let Some(outcome) = ep.finished {
+            let finished = Finished {
+                label: &ep.label,
+                outcome,
+                steps: ep.steps,
+                episode_return: ep.ep_return,
+                epsilon: ep.epsilon,
+            };
+            session.finish(finished, self.updates, &self.table, "");
+            match session.next_episode() {
+                Some((spec, eps)) => self.begin(0, spec, eps),
+                None => self.episode = None,
+            }
+        }
+    }
+
+    fn policy(&self) -> &QTable {
+        &self.table
+    }
+
+    fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    fn as_policy(policy: QTable) -> Policy {
+        Policy::QTable(policy)
+    }
+
+    fn saved(policy: QTable) -> LoadedPolicy {
+        LoadedPolicy::QTable(policy)
+    }
+}
+
+impl QlConfig {
+    /// The shared loop's settings.
+    pub fn loop_config(&self) -> LoopConfig {
+        LoopConfig {
+            episodes: self.episodes,
+            seed: self.seed,
+            eps_start: self.eps_start,
+            eps_decay: self.eps_decay,
+            eps_min: self.eps_min,
+            validate_every: self.validate_every,
+        }
+    }
+}
+
+/// Trains a Q table with the shared loop. `stop` (Ctrl-C) ends it early with what it has.
 pub fn train(
     cfg: &QlConfig,
     mix_: &mut Mix,
     validation: &Validation,
     stop: &AtomicBool,
     quiet: bool,
-    checkpoint: &mut dyn FnMut(u64, u64, &QTable),
-) -> TrainedQl {
-    let mut table = QTable::new(0.0);
-    let mut rng = SplitMix64::seed_from_u64(mix(cfg.seed, 0x7AB1E));
-    let mut stats = Stats::default();
-    let mut progress = Progress::new(quiet);
-    let mut best: Option<(u64, Score, QTable)> = None;
-    let mut interrupted = false;
-    for episode in 0..cfg.episodes {
-        if stop.load(Ordering::Relaxed) {
-            interrupted = true;
-            break;
-        }
-        let eps = epsilon(cfg.eps_start, cfg.eps_decay, cfg.eps_min, episode);
-        let spec = mix_.episode(cfg.seed, episode);
-        let mut env = Env::new(spec.scenario);
-        let mut s = state_index(&env.reset(spec.seed));
-        let mut shaper = Shaper::new(cfg.shaping, spec.prepared.field.clone(), &env);
-        let (mut ret, mut steps) = (0.0f32, 0u64);
-        let outcome = loop {
-            let q = table.q(s);
-            let a = if unit(&mut rng) < eps {
-                below(&mut rng, N_ACTIONS)
-            } else {
-                greedy(&q, &mut rng)
-            };
-            let st = env.step(a);
-            let s2 = state_index(&st.obs);
-            let next = if st.done {
-                0.0
-            } else {
-                table
-                    .q(s2)
-                    .iter()
-                    .copied()
-                    .fold(f32::NEG_INFINITY, f32::max)
-            };
-            if let Some(row) = table.q_mut(s) {
-                let r = shaper.reward(&env, &st);
-                row[a] += cfg.alpha * (r + cfg.gamma * next - row[a]);
-            }
-            ret += st.reward;
-            steps += 1;
-            s = s2;
-            if st.done {
-                break st.outcome;
-            }
-        };
-        stats.env_steps += steps;
-        let row = stats
-            .record(
-                &spec.label,
-                outcome,
-                steps,
-                ret,
-                eps,
-                stats.env_steps,
-                progress.elapsed_s(),
-            )
-            .clone();
-        progress.show("ql", &row, cfg.episodes, "", false);
-        let n = stats.episodes();
-        validation.keep_best(
-            cfg.validate_every,
-            n,
-            &table,
-            Policy::QTable,
-            quiet,
-            &mut best,
-        );
-        checkpoint(n, stats.env_steps, &table);
-    }
-    if let Some(row) = stats.rows.last() {
-        progress.show("ql", row, cfg.episodes, "", true);
-    }
-    let wall_s = progress.elapsed_s();
-    let (chosen, best) = match best {
-        Some((n, score, t)) => (t, Some((n, score))),
-        None => (table.clone(), None),
-    };
-    TrainedQl {
-        table: chosen,
-        last: table,
-        stats,
-        best,
-        interrupted,
-        wall_s,
-    }
+    checkpoint: Checkpoint<'_, QTable>,
+) -> Trained<QTable> {
+    let mut ql = Ql::new(cfg);
+    trainer::train(
+        &mut ql,
+        &cfg.loop_config(),
+        mix_,
+        validation,
+        stop,
+        quiet,
+        checkpoint,
+    )
 }

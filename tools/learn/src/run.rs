@@ -1,17 +1,19 @@
-//! What the two trainers share: episode statistics over the last 100 episodes, the
-//! progress line, the learning curve (CSV and PNG), validation on held-out training
-//! seeds through the in-process stack (shield and SLAM-lite on, as deployed), and writing
-//! the policy file.
+//! The pieces of the shared training loop ([`crate::trainer`]): episode statistics over
+//! the last 100 episodes, the progress bar, the learning curve (CSV and PNG), validation
+//! on held-out training seeds through the in-process stack (shield and SLAM-lite on, as
+//! deployed), and writing the policy file.
 
 use std::collections::VecDeque;
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use floe_pipeline::{InProcessStack, StackOptions};
 use floe_policy::Policy;
 use floe_policy::file::{LoadedPolicy, PolicyFile, TrainingInfo};
-use serde_json::{Map, Value, json};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::{Serialize, Serializer};
+use serde_json::{Map, Value};
 use sim::episode::Outcome;
 use sim::scenario::Scenario;
 
@@ -83,20 +85,32 @@ impl Stats {
     }
 }
 
-/// The progress line on stderr: redrawn in place on a terminal, a line every 10 s
-/// otherwise (logs).
+/// The progress bar on stderr: an indicatif bar redrawn in place on a terminal, a plain
+/// line every 10 s otherwise (logs).
 #[derive(Debug)]
 pub struct Progress {
-    tty: bool,
+    algo: &'static str,
+    /// The bar, on a terminal unless quiet.
+    bar: Option<ProgressBar>,
     last: Option<Instant>,
     start: Instant,
     quiet: bool,
 }
 
 impl Progress {
-    pub fn new(quiet: bool) -> Self {
+    /// For a run of `algo` over `total` episodes.
+    pub fn new(algo: &'static str, total: u64, quiet: bool) -> Self {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            if let Ok(style) = ProgressStyle::with_template("{prefix} [{bar:24}] {msg}") {
+                bar.set_style(style.progress_chars("##-"));
+            }
+            bar.set_prefix(algo);
+            bar
+        });
         Self {
-            tty: std::io::stderr().is_terminal(),
+            algo,
+            bar,
             last: None,
             start: Instant::now(),
             quiet,
@@ -107,24 +121,19 @@ impl Progress {
         self.start.elapsed().as_secs_f64()
     }
 
-    /// Prints the progress line if it is time (or `force`).
-    pub fn show(&mut self, algo: &str, row: &CurveRow, total: u64, extra: &str, force: bool) {
+    /// Shows `row` if it is time (or `force`).
+    pub fn show(&mut self, row: &CurveRow, total: u64, extra: &str, force: bool) {
         if self.quiet {
             return;
         }
-        let every = if self.tty { 0.25 } else { 10.0 };
+        let every = if self.bar.is_some() { 0.25 } else { 10.0 };
         if !force && self.last.is_some_and(|t| t.elapsed().as_secs_f64() < every) {
             return;
         }
         self.last = Some(Instant::now());
         let wall = self.elapsed_s().max(1e-9);
-        let width = 24usize;
-        let filled = ((row.episode as f64 / total.max(1) as f64) * width as f64) as usize;
-        let bar: String = (0..width)
-            .map(|i| if i < filled.min(width) { '#' } else { '-' })
-            .collect();
-        let line = format!(
-            "{algo} [{bar}] episode {}/{total}  eps {:.3}  mean return(100) {:8.1}  success(100) {:5.1}%  env steps {}  {:.0} steps/s{extra}",
+        let message = format!(
+            "episode {}/{total}  eps {:.3}  mean return(100) {:8.1}  success(100) {:5.1}%  env steps {}  {:.0} steps/s{extra}",
             row.episode,
             row.epsilon,
             row.mean_return_100,
@@ -132,16 +141,39 @@ impl Progress {
             row.env_steps,
             row.env_steps as f64 / wall,
         );
-        let mut err = std::io::stderr().lock();
-        if self.tty {
-            let _ = write!(err, "\r\x1b[2K{line}");
-            if force {
-                let _ = writeln!(err);
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(row.episode.min(total));
+                bar.set_message(message);
             }
-        } else {
-            let _ = writeln!(err, "{line}");
+            None => {
+                // The bar as text, for logs.
+                let width = 24usize;
+                let filled = ((row.episode as f64 / total.max(1) as f64) * width as f64) as usize;
+                let bar: String = (0..width)
+                    .map(|i| if i < filled.min(width) { '#' } else { '-' })
+                    .collect();
+                eprintln!("{} [{bar}] {message}", self.algo);
+            }
         }
-        let _ = err.flush();
+    }
+
+    /// A line of its own (above the bar on a terminal), unless quiet.
+    pub fn println(&self, line: &str) {
+        if self.quiet {
+            return;
+        }
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => eprintln!("\n{line}"),
+        }
+    }
+
+    /// Leaves the bar's last state on the terminal.
+    pub fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
     }
 }
 
@@ -284,19 +316,29 @@ impl Score {
         };
         self.success_rate - 0.5 * detour
     }
+}
 
-    pub fn to_json(self) -> Value {
-        json!({
-            "episodes": self.episodes,
-            "success_rate": self.success_rate,
-            "path_ratio_mean": if self.path_ratio.is_finite() { json!(self.path_ratio) } else { Value::Null },
-        })
+impl Serialize for Score {
+    /// `{episodes, success_rate, path_ratio_mean}`, the ratio null without a success.
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct ScoreJson {
+            episodes: usize,
+            success_rate: f32,
+            path_ratio_mean: Option<f32>,
+        }
+        ScoreJson {
+            episodes: self.episodes,
+            success_rate: self.success_rate,
+            path_ratio_mean: self.path_ratio.is_finite().then_some(self.path_ratio),
+        }
+        .serialize(serializer)
     }
 }
 
 impl Validation {
     /// The trainers' periodic check: after every `every` episodes (0: never) validates
-    /// `policy` (wrapped by `as_policy`), reports the score unless `quiet`, and keeps it in
+    /// `policy` (wrapped by `as_policy`), reports the score on `progress`, and keeps it in
     /// `best` if it scores at least as well as the best so far (a later tie wins).
     pub fn keep_best<P: Clone>(
         &self,
@@ -304,21 +346,19 @@ impl Validation {
         episodes: u64,
         policy: &P,
         as_policy: impl FnOnce(P) -> Policy,
-        quiet: bool,
+        progress: &Progress,
         best: &mut Option<(u64, Score, P)>,
     ) {
         if every == 0 || !episodes.is_multiple_of(every) || self.is_empty() {
             return;
         }
         let score = self.run(&as_policy(policy.clone()));
-        if !quiet {
-            eprintln!(
-                "\nvalidation after {episodes} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
-                100.0 * score.success_rate,
-                score.path_ratio,
-                score.value()
-            );
-        }
+        progress.println(&format!(
+            "validation after {episodes} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
+            100.0 * score.success_rate,
+            score.path_ratio,
+            score.value()
+        ));
         if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
             *best = Some((episodes, score, policy.clone()));
         }

@@ -125,15 +125,15 @@ fn tiny_dqn_run_is_deterministic_and_improves() {
         &mut |_, _, _| {},
     );
     assert_eq!(
-        b1.net.params(),
-        b2.net.params(),
+        b1.chosen.params(),
+        b2.chosen.params(),
         "same seed, same network, whatever the threads"
     );
     assert_eq!(b1.stats.env_steps, b2.stats.env_steps);
     assert!(b1.updates > 10);
     assert_eq!(a.stats.episodes(), 30);
-    assert!(a.updates > 0 && a.net.is_finite());
-    let trained = Policy::Dqn(a.net.clone());
+    assert!(a.updates > 0 && a.chosen.is_finite());
+    let trained = Policy::Dqn(a.chosen.clone());
     let yaws = [0.0f32, 0.5, -0.5, 1.0];
     let before: f32 = yaws.iter().map(|&y| greedy(&untrained, y).0).sum();
     let after: f32 = yaws.iter().map(|&y| greedy(&trained, y).0).sum();
@@ -158,7 +158,7 @@ fn tiny_ql_run_is_deterministic_and_improves() {
     };
     let a = train_ql(&cfg, &mut mix(), &none, &stop, true, &mut |_, _, _| {});
     let b = train_ql(&cfg, &mut mix(), &none, &stop, true, &mut |_, _, _| {});
-    assert_eq!(a.table, b.table);
+    assert_eq!(a.chosen, b.chosen);
     let first: f32 = a.stats.rows[..50]
         .iter()
         .map(|r| r.episode_return)

@@ -1,17 +1,19 @@
 //! `floe train`: trains a DQN or a Q table in-process on the sim library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, ValueEnum};
 use floe_learn::episodes::{Mix, StartParams};
-use floe_learn::run::{Validation, save_policy, sibling, write_curve_csv, write_curve_png};
+use floe_learn::run::{Score, Validation, save_policy, sibling, write_curve_csv, write_curve_png};
+use floe_learn::trainer::{self, Algorithm, LoopConfig};
 use floe_learn::{dqn, ql};
 use floe_policy::file::{LoadedPolicy, TrainingInfo};
 use floe_policy::train::Loss;
-use serde_json::{Map, Value, json};
+use serde::Serialize;
+use serde_json::{Map, Value};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Algo {
@@ -151,7 +153,7 @@ fn checkpoint(
         scenarios: args.scenario.clone(),
     };
     let mut m = Map::new();
-    m.insert("checkpoint".into(), json!(true));
+    m.insert("checkpoint".into(), Value::Bool(true));
     if let Some(dir) = &args.checkpoint_dir {
         let path = dir.join(format!("ep{n}.floepol"));
         save_policy(
@@ -201,12 +203,13 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{algo_name}.floepol")));
-    let curve_csv = args
-        .curve
-        .clone()
-        .unwrap_or_else(|| sibling(&out, "curve.csv"));
-    let curve_png = curve_csv.with_extension("png");
-    let ckpt = sibling(&out, "ckpt.floepol");
+    let episodes = args.episodes.unwrap_or(match args.algo {
+        Algo::Dqn => 3000,
+        Algo::Ql => 20_000,
+    });
+    if episodes == 0 {
+        return Err("--episodes must be at least 1 (0 would write an untrained policy)".into());
+    }
     let start = StartParams {
         on_path: args.on_path,
         ..StartParams::default()
@@ -225,10 +228,10 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
     }
     let validation = Validation::weighted(val_scenarios, args.seed);
 
-    let (policy, info, hyper, mut metrics, rows) = match args.algo {
+    match args.algo {
         Algo::Dqn => {
             let cfg = dqn::DqnConfig {
-                episodes: args.episodes.unwrap_or(3000),
+                episodes,
                 seed: args.seed,
                 gamma: args.gamma,
                 learning_rate: args.lr,
@@ -249,67 +252,19 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
                 shaping: shaping(args.shaping),
                 ..dqn::DqnConfig::default()
             };
-            let mut hyper = cfg.hyperparameters();
-            hyper.insert("on_path_start".into(), json!(args.on_path));
-            hyper.insert("world_pool".into(), json!(args.world_pool));
-            let mut save_err = None;
-            let mut on_ckpt = |n: u64, steps: u64, net: &floe_policy::mlp::Mlp| {
-                if args.checkpoint_every > 0 && n.is_multiple_of(args.checkpoint_every) {
-                    let r = checkpoint(
-                        &args,
-                        &ckpt,
-                        n,
-                        steps,
-                        LoadedPolicy::Dqn(net.clone()),
-                        &hyper,
-                    );
-                    if let Err(e) = r {
-                        save_err.get_or_insert(e);
-                    }
-                }
+            let mut algo = dqn::Dqn::new(&cfg);
+            let run = Run {
+                args: &args,
+                out: &out,
+                hyper: cfg.hyperparameters(),
+                loop_cfg: cfg.loop_config(),
+                reports_updates: true,
             };
-            let t = dqn::train(&cfg, &mut mix, &validation, &stop, args.quiet, &mut on_ckpt);
-            if let Some(e) = save_err {
-                return Err(e);
-            }
-            let info = dqn::training_info(&cfg, &mix, &t);
-            let mut m = Map::new();
-            m.insert("wall_s".into(), json!(t.wall_s));
-            m.insert("updates".into(), json!(t.updates));
-            m.insert(
-                "env_steps_per_s".into(),
-                json!(t.stats.env_steps as f64 / t.wall_s.max(1e-9)),
-            );
-            m.insert(
-                "updates_per_s".into(),
-                json!(t.updates as f64 / t.wall_s.max(1e-9)),
-            );
-            m.insert("interrupted".into(), json!(t.interrupted));
-            if let Some((n, s)) = t.best {
-                m.insert("selected_at_episode".into(), json!(n));
-                m.insert(
-                    "env_steps_at_selection".into(),
-                    json!(t.stats.rows.get(n as usize - 1).map(|r| r.env_steps)),
-                );
-                m.insert(
-                    "wall_s_at_selection".into(),
-                    json!(t.stats.rows.get(n as usize - 1).map(|r| r.wall_s)),
-                );
-                m.insert("validation".into(), s.to_json());
-            }
-            m.insert(
-                "kept".into(),
-                json!(format!("{:?}", args.keep).to_lowercase()),
-            );
-            let policy = match args.keep {
-                Keep::Best => dqn::loaded(&t),
-                Keep::Last => LoadedPolicy::Dqn(t.last.clone()),
-            };
-            (policy, info, hyper, m, t.stats.rows)
+            run.train(&mut algo, &mut mix, &validation, &stop)
         }
         Algo::Ql => {
             let cfg = ql::QlConfig {
-                episodes: args.episodes.unwrap_or(20_000),
+                episodes,
                 seed: args.seed,
                 alpha: args.alpha,
                 gamma: args.gamma,
@@ -320,92 +275,179 @@ fn run(args: Args, stop: Arc<AtomicBool>) -> Result<(), String> {
                 shaping: shaping(args.shaping),
                 ..ql::QlConfig::default()
             };
-            let mut hyper = cfg.hyperparameters();
-            hyper.insert("on_path_start".into(), json!(args.on_path));
-            hyper.insert("world_pool".into(), json!(args.world_pool));
-            let mut save_err = None;
-            let mut on_ckpt = |n: u64, steps: u64, t: &floe_policy::qtable::QTable| {
-                if args.checkpoint_every > 0 && n.is_multiple_of(args.checkpoint_every) {
-                    let r = checkpoint(
-                        &args,
-                        &ckpt,
-                        n,
-                        steps,
-                        LoadedPolicy::QTable(t.clone()),
-                        &hyper,
-                    );
-                    if let Err(e) = r {
-                        save_err.get_or_insert(e);
-                    }
-                }
+            let mut algo = ql::Ql::new(&cfg);
+            let run = Run {
+                args: &args,
+                out: &out,
+                hyper: cfg.hyperparameters(),
+                loop_cfg: cfg.loop_config(),
+                reports_updates: false,
             };
-            let t = ql::train(&cfg, &mut mix, &validation, &stop, args.quiet, &mut on_ckpt);
-            if let Some(e) = save_err {
-                return Err(e);
-            }
-            let info = TrainingInfo {
-                seed: cfg.seed,
-                episodes: t.stats.episodes(),
-                env_steps: t.stats.env_steps,
-                scenarios: mix.names().to_vec(),
-            };
-            let mut m = Map::new();
-            m.insert("wall_s".into(), json!(t.wall_s));
-            m.insert(
-                "env_steps_per_s".into(),
-                json!(t.stats.env_steps as f64 / t.wall_s.max(1e-9)),
-            );
-            m.insert("interrupted".into(), json!(t.interrupted));
-            if let Some((n, s)) = t.best {
-                m.insert("selected_at_episode".into(), json!(n));
-                m.insert("validation".into(), s.to_json());
-            }
-            m.insert(
-                "kept".into(),
-                json!(format!("{:?}", args.keep).to_lowercase()),
-            );
-            let policy = match args.keep {
-                Keep::Best => LoadedPolicy::QTable(t.table),
-                Keep::Last => LoadedPolicy::QTable(t.last),
-            };
-            (policy, info, hyper, m, t.stats.rows)
+            run.train(&mut algo, &mut mix, &validation, &stop)
         }
-    };
-    let last = rows.last();
-    metrics.insert(
-        "final_success_rate_100".into(),
-        json!(last.map(|r| r.success_rate_100)),
-    );
-    metrics.insert(
-        "final_mean_return_100".into(),
-        json!(last.map(|r| r.mean_return_100)),
-    );
-    save_policy(&out, policy, hyper, info.clone(), metrics.clone())?;
-    write_curve_csv(&curve_csv, &rows)?;
-    write_curve_png(&curve_png, &rows)?;
-    let interrupted = metrics.get("interrupted") == Some(&Value::Bool(true));
-    eprintln!(
-        "{}wrote {} ({} episodes, {} env steps), curve {} and {}",
-        if interrupted { "interrupted: " } else { "" },
-        out.display(),
-        info.episodes,
-        info.env_steps,
-        curve_csv.display(),
-        curve_png.display()
-    );
-    if args.json {
-        let mut v = json!({
-            "algo": algo_name,
-            "out": out.display().to_string(),
-            "episodes": info.episodes,
-            "env_steps": info.env_steps,
-        });
-        if let Some(o) = v.as_object_mut() {
-            o.extend(metrics);
-        }
-        println!("{v}");
     }
-    Ok(())
+}
+
+/// The policy file's `metrics` (and the `--json` summary's): what the run measured.
+#[derive(Debug, Serialize)]
+struct Metrics {
+    wall_s: f64,
+    /// DQN only: learner updates.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    updates: Option<u64>,
+    env_steps_per_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    updates_per_s: Option<f64>,
+    interrupted: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    selected_at_episode: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    env_steps_at_selection: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wall_s_at_selection: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    validation: Option<Score>,
+    kept: &'static str,
+    final_success_rate_100: Option<f32>,
+    final_mean_return_100: Option<f32>,
+}
+
+/// The `--json` summary on stdout.
+#[derive(Debug, Serialize)]
+struct Summary<'a> {
+    algo: &'static str,
+    out: String,
+    episodes: u64,
+    env_steps: u64,
+    #[serde(flatten)]
+    metrics: &'a Metrics,
+}
+
+/// One training run of either algorithm: the shared loop, then the policy file, the
+/// curve and the summary.
+struct Run<'a> {
+    args: &'a Args,
+    out: &'a Path,
+    hyper: Map<String, Value>,
+    loop_cfg: LoopConfig,
+    /// Whether the algorithm's update count is worth reporting (the table's is its steps).
+    reports_updates: bool,
+}
+
+impl Run<'_> {
+    fn train<A: Algorithm>(
+        mut self,
+        algo: &mut A,
+        mix: &mut Mix,
+        validation: &Validation,
+        stop: &AtomicBool,
+    ) -> Result<(), String> {
+        let args = self.args;
+        self.hyper
+            .insert("on_path_start".into(), Value::from(args.on_path));
+        self.hyper
+            .insert("world_pool".into(), Value::from(args.world_pool as u64));
+        let ckpt = sibling(self.out, "ckpt.floepol");
+        let mut save_err = None;
+        let hyper = &self.hyper;
+        let mut on_ckpt = |n: u64, steps: u64, policy: &A::Policy| {
+            if args.checkpoint_every > 0 && n.is_multiple_of(args.checkpoint_every) {
+                let r = checkpoint(args, &ckpt, n, steps, A::saved(policy.clone()), hyper);
+                if let Err(e) = r {
+                    save_err.get_or_insert(e);
+                }
+            }
+        };
+        let t = trainer::train(
+            algo,
+            &self.loop_cfg,
+            mix,
+            validation,
+            stop,
+            args.quiet,
+            &mut on_ckpt,
+        );
+        if let Some(e) = save_err {
+            return Err(e);
+        }
+        let info = TrainingInfo {
+            seed: args.seed,
+            episodes: t.stats.episodes(),
+            env_steps: t.stats.env_steps,
+            scenarios: mix.names().to_vec(),
+        };
+        let wall = t.wall_s.max(1e-9);
+        let at_selection = |n: u64| t.stats.rows.get((n as usize).wrapping_sub(1));
+        let last = t.stats.rows.last();
+        let metrics = Metrics {
+            wall_s: t.wall_s,
+            updates: self.reports_updates.then_some(t.updates),
+            env_steps_per_s: t.stats.env_steps as f64 / wall,
+            updates_per_s: self.reports_updates.then_some(t.updates as f64 / wall),
+            interrupted: t.interrupted,
+            selected_at_episode: t.best.map(|b| b.0),
+            env_steps_at_selection: t
+                .best
+                .filter(|_| self.reports_updates)
+                .and_then(|b| at_selection(b.0))
+                .map(|r| r.env_steps),
+            wall_s_at_selection: t
+                .best
+                .filter(|_| self.reports_updates)
+                .and_then(|b| at_selection(b.0))
+                .map(|r| r.wall_s),
+            validation: t.best.map(|b| b.1),
+            kept: match args.keep {
+                Keep::Best => "best",
+                Keep::Last => "last",
+            },
+            final_success_rate_100: last.map(|r| r.success_rate_100),
+            final_mean_return_100: last.map(|r| r.mean_return_100),
+        };
+        let metrics_map = match serde_json::to_value(&metrics) {
+            Ok(Value::Object(m)) => m,
+            _ => return Err("cannot serialise the training metrics".into()),
+        };
+        let policy = match args.keep {
+            Keep::Best => t.chosen,
+            Keep::Last => t.last,
+        };
+        let curve_csv = args
+            .curve
+            .clone()
+            .unwrap_or_else(|| sibling(self.out, "curve.csv"));
+        let curve_png = curve_csv.with_extension("png");
+        save_policy(
+            self.out,
+            A::saved(policy),
+            self.hyper.clone(),
+            info.clone(),
+            metrics_map,
+        )?;
+        write_curve_csv(&curve_csv, &t.stats.rows)?;
+        write_curve_png(&curve_png, &t.stats.rows)?;
+        eprintln!(
+            "{}wrote {} ({} episodes, {} env steps), curve {} and {}",
+            if t.interrupted { "interrupted: " } else { "" },
+            self.out.display(),
+            info.episodes,
+            info.env_steps,
+            curve_csv.display(),
+            curve_png.display()
+        );
+        if args.json {
+            let summary = Summary {
+                algo: A::NAME,
+                out: self.out.display().to_string(),
+                episodes: info.episodes,
+                env_steps: info.env_steps,
+                metrics: &metrics,
+            };
+            let v = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+            println!("{v}");
+        }
+        Ok(())
+    }
 }
 
 fn main() -> ExitCode {

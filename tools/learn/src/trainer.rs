@@ -1,0 +1,223 @@
+//! The one training loop both algorithms run: [`train`] with an [`Algorithm`].
+//!
+//! The loop owns everything that is not the learning rule: drawing each episode from the
+//! [`Mix`] (in episode order, one counter for every lane), the epsilon schedule, the
+//! episode statistics and learning curve, the progress bar, validation every N episodes
+//! with [`Validation::keep_best`], checkpoints, Ctrl-C and the result. An algorithm runs
+//! one or more *lanes* (episodes in progress at once) and provides:
+//!
+//! - [`Algorithm::begin`]: start a drawn episode in a lane;
+//! - [`Algorithm::act`]: act in every lane and observe the step (one round);
+//! - [`Algorithm::update`]: learn from the round, and hand its steps and finished
+//!   episodes to the [`Session`] (which draws the lane's next episode);
+//! - [`Algorithm::policy`] / [`Algorithm::as_policy`] / [`Algorithm::saved`]: what is
+//!   validated, checkpointed and saved.
+//!
+//! A round is `act` then `update`; the loop stops after the round in which the last
+//! episode finished, or in which Ctrl-C was seen.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use floe_policy::Policy;
+use floe_policy::file::LoadedPolicy;
+use sim::episode::Outcome;
+
+use crate::episodes::{EpisodeSpec, Mix};
+use crate::epsilon;
+use crate::run::{Progress, Score, Stats, Validation};
+
+/// The settings of the loop itself (each algorithm has its own for the learning rule).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopConfig {
+    /// Episodes to train.
+    pub episodes: u64,
+    /// The training seed: it fixes every episode drawn.
+    pub seed: u64,
+    /// Epsilon schedule ([`crate::epsilon`]), by finished episodes.
+    pub eps_start: f32,
+    pub eps_decay: f32,
+    pub eps_min: f32,
+    /// Validate (and keep the best policy) every this many episodes; 0: never.
+    pub validate_every: u64,
+}
+
+/// One finished episode, as an algorithm reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Finished<'a> {
+    /// The mix entry it ran on.
+    pub label: &'a str,
+    pub outcome: Outcome,
+    pub steps: u64,
+    /// The environment's (unshaped) return.
+    pub episode_return: f32,
+    /// The exploration rate it ran with.
+    pub epsilon: f32,
+}
+
+/// A learning rule the loop drives (see the module doc).
+pub trait Algorithm {
+    /// What is validated, checkpointed and shipped: the network, the table.
+    type Policy: Clone;
+    /// Its name on the progress bar (`dqn`, `ql`).
+    const NAME: &'static str;
+    /// Episodes it runs at once.
+    const LANES: usize;
+
+    /// Starts `spec` in `lane` (`lane < LANES`) with exploration rate `epsilon`.
+    fn begin(&mut self, lane: usize, spec: EpisodeSpec, epsilon: f32);
+    /// Acts once in every running lane and observes the step.
+    fn act(&mut self);
+    /// Learns from the round; reports every environment step
+    /// ([`Session::count_steps`]) and every finished episode ([`Session::finish`]), and
+    /// begins the next episode a finished lane gets ([`Session::next_episode`]).
+    fn update(&mut self, session: &mut Session<'_, Self::Policy>);
+    /// The current policy.
+    fn policy(&self) -> &Self::Policy;
+    /// Learner updates so far.
+    fn updates(&self) -> u64;
+    /// The policy as the stack runs it (for validation).
+    fn as_policy(policy: Self::Policy) -> Policy;
+    /// The policy as a policy file stores it.
+    fn saved(policy: Self::Policy) -> LoadedPolicy;
+}
+
+/// Checkpoint hook: called with (episodes done, env steps so far, current policy) after
+/// every finished episode.
+pub type Checkpoint<'a, P> = &'a mut dyn FnMut(u64, u64, &P);
+
+/// The loop's state that an algorithm reports to during [`Algorithm::update`].
+pub struct Session<'a, P> {
+    cfg: &'a LoopConfig,
+    mix: &'a mut Mix,
+    validation: &'a Validation,
+    checkpoint: Checkpoint<'a, P>,
+    as_policy: fn(P) -> Policy,
+    next_episode: u64,
+    stats: Stats,
+    progress: Progress,
+    best: Option<(u64, Score, P)>,
+}
+
+impl<P: Clone> Session<'_, P> {
+    /// The next episode to run and its exploration rate, or `None` once every episode
+    /// of the run has finished.
+    pub fn next_episode(&mut self) -> Option<(EpisodeSpec, f32)> {
+        let done = self.stats.episodes();
+        if done >= self.cfg.episodes {
+            return None;
+        }
+        let spec = self.mix.episode(self.cfg.seed, self.next_episode);
+        self.next_episode += 1;
+        let c = self.cfg;
+        Some((spec, epsilon(c.eps_start, c.eps_decay, c.eps_min, done)))
+    }
+
+    /// `n` more environment steps entered learning.
+    pub fn count_steps(&mut self, n: u64) {
+        self.stats.env_steps += n;
+    }
+
+    /// Records a finished episode (curve, progress), validates `policy` when it is time,
+    /// and checkpoints it. `updates`: the learner's updates so far; `extra`: appended to
+    /// the progress bar's message.
+    pub fn finish(&mut self, episode: Finished<'_>, updates: u64, policy: &P, extra: &str) {
+        let wall = self.progress.elapsed_s();
+        let row = self.stats.record(
+            episode.label,
+            episode.outcome,
+            episode.steps,
+            episode.episode_return,
+            episode.epsilon,
+            updates,
+            wall,
+        );
+        self.progress.show(row, self.cfg.episodes, extra, false);
+        let n = self.stats.episodes();
+        self.validation.keep_best(
+            self.cfg.validate_every,
+            n,
+            policy,
+            self.as_policy,
+            &self.progress,
+            &mut self.best,
+        );
+        (self.checkpoint)(n, self.stats.env_steps, policy);
+    }
+}
+
+/// What a training run produced.
+#[derive(Debug)]
+pub struct Trained<P> {
+    /// The policy to ship: the best validated one (or the last without validation).
+    pub chosen: P,
+    /// The policy at the end of training.
+    pub last: P,
+    pub stats: Stats,
+    pub updates: u64,
+    /// The episode count and score of the chosen policy's validation.
+    pub best: Option<(u64, Score)>,
+    pub interrupted: bool,
+    pub wall_s: f64,
+}
+
+/// Runs `algorithm` for `cfg.episodes` episodes drawn from `mix`. `stop` (Ctrl-C) ends
+/// it early with what it has; `quiet`: no progress bar.
+pub fn train<A: Algorithm>(
+    algorithm: &mut A,
+    cfg: &LoopConfig,
+    mix: &mut Mix,
+    validation: &Validation,
+    stop: &AtomicBool,
+    quiet: bool,
+    checkpoint: Checkpoint<'_, A::Policy>,
+) -> Trained<A::Policy> {
+    let mut session = Session {
+        cfg,
+        mix,
+        validation,
+        checkpoint,
+        as_policy: A::as_policy,
+        next_episode: 0,
+        stats: Stats::default(),
+        progress: Progress::new(A::NAME, cfg.episodes, quiet),
+        best: None,
+    };
+    let mut interrupted = false;
+    if cfg.episodes > 0 {
+        for lane in 0..A::LANES {
+            if let Some((spec, eps)) = session.next_episode() {
+                algorithm.begin(lane, spec, eps);
+            }
+        }
+        loop {
+            algorithm.act();
+            algorithm.update(&mut session);
+            if stop.load(Ordering::Relaxed) {
+                interrupted = true;
+                break;
+            }
+            if session.stats.episodes() >= cfg.episodes {
+                break;
+            }
+        }
+    }
+    let wall_s = session.progress.elapsed_s();
+    if let Some(row) = session.stats.rows.last() {
+        session.progress.show(row, cfg.episodes, "", true);
+    }
+    session.progress.finish();
+    let last = algorithm.policy().clone();
+    let (chosen, best) = match session.best {
+        Some((n, score, p)) => (p, Some((n, score))),
+        None => (last.clone(), None),
+    };
+    Trained {
+        chosen,
+        last,
+        stats: session.stats,
+        updates: algorithm.updates(),
+        best,
+        interrupted,
+        wall_s,
+    }
+}
