@@ -10,7 +10,7 @@
 //! - [`geometry`], [`collision`]: plain math types and exact footprint tests (parry2d).
 //! - [`robot`], [`kinematics`]: the paper's robot, wheel limits, differential drive, odometry.
 //! - [`lidar`], [`world`], [`people`]: ray-cast 360-beam scans, walking people, the world.
-//! - [`observation`], [`reward`], [`episode`], [`env`]: what a policy sees and is paid, and the `Env`.
+//! - [`observation`], [`reward`], [`episode`], [`env`](mod@env): what a policy sees and is paid, and the `Env`.
 //! - [`path`]: the shortest feasible path, the reference for path efficiency.
 //!
 //! ```

@@ -10,7 +10,7 @@
 //! - [`Pcg64Mcg`] (`rand_pcg`) is the stream the random-world generator draws from with
 //!   `rand`'s uniform ranges ([`crate::random_world`]).
 //!
-//! Floats come from the top bits of [`Rng::next_u64`] through [`unit`], [`symmetric`] and
+//! Floats come from the top bits of [`Rng::next_u64`] through [`unit()`], [`symmetric`] and
 //! [`below`] (never through `rand`'s `next_u32`-based conversions, which SplitMix64 computes
 //! with a different finaliser): every value is the same on every platform and the same as
 //! the numbers the shipped policies were trained with. The tests below pin the first

@@ -60,19 +60,19 @@ struct Args {
     /// Training seed: the same seed gives the same policy.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// The policy file to write (default: <algo>.floepol).
+    /// The policy file to write (default: ALGO.floepol).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Learning-curve CSV (default: next to --out, <stem>.curve.csv; the PNG beside it).
+    /// Learning-curve CSV (default: next to --out, STEM.curve.csv; the PNG beside it).
     #[arg(long)]
     curve: Option<PathBuf>,
-    /// Write a checkpoint (<stem>.ckpt.floepol next to --out) every this many episodes; 0: never.
+    /// Write a checkpoint (STEM.ckpt.floepol next to --out) every this many episodes; 0: never.
     #[arg(long, default_value_t = 250)]
     checkpoint_every: u64,
     /// What --out gets: the best-validated policy, or the last one.
     #[arg(long, value_enum, default_value = "best")]
     keep: Keep,
-    /// Also keep every checkpoint as DIR/ep<N>.floepol.
+    /// Also keep every checkpoint as DIR/epN.floepol.
     #[arg(long)]
     checkpoint_dir: Option<PathBuf>,
     /// Validate greedily through the in-process stack every this many episodes and ship the best (0: ship the last).
