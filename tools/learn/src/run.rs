@@ -169,10 +169,11 @@ impl Progress {
         }
     }
 
-    /// Leaves the bar's last state on the terminal.
+    /// Leaves the bar's last state on the terminal, and ends its line.
     pub fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish();
+            eprintln!();
         }
     }
 }
