@@ -15,6 +15,23 @@
 //!
 //! A round is `act` then `update`; the loop stops after the round in which the last
 //! episode finished, or in which Ctrl-C was seen.
+//!
+//! ```
+//! use std::sync::atomic::AtomicBool;
+//! use floe_learn::episodes::{Mix, StartParams};
+//! use floe_learn::ql::{Ql, QlConfig};
+//! use floe_learn::run::Validation;
+//! let cfg = QlConfig { episodes: 3, ..QlConfig::default() };
+//! let mut mix = Mix::parse(&["paper-case1".into()], 1, StartParams::default()).unwrap();
+//! let no_validation = Validation::new(Vec::new(), 0, 0);
+//! let stop = AtomicBool::new(false);
+//! let t = floe_learn::trainer::train(
+//!     &mut Ql::new(&cfg), &cfg.loop_config(), &mut mix, &no_validation, &stop, true,
+//!     &mut |_episodes, _env_steps, _table| {},
+//! );
+//! assert_eq!(t.stats.episodes(), 3);
+//! assert_eq!(t.stats.env_steps, t.stats.rows.iter().map(|r| r.steps).sum::<u64>());
+//! ```
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -219,5 +236,60 @@ pub fn train<A: Algorithm>(
         best,
         interrupted,
         wall_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episodes::StartParams;
+    use crate::ql::{Ql, QlConfig};
+
+    fn run(episodes: u64, stop: bool) -> Trained<floe_policy::qtable::QTable> {
+        let cfg = QlConfig {
+            episodes,
+            validate_every: 0,
+            ..QlConfig::default()
+        };
+        let list = ["paper-case1,paper-case2".to_string()];
+        let mut mix = Mix::parse(&list, 1, StartParams::default()).unwrap();
+        let none = Validation::new(Vec::new(), 0, 0);
+        let stop = AtomicBool::new(stop);
+        let mut checkpoints = 0;
+        let t = train(
+            &mut Ql::new(&cfg),
+            &cfg.loop_config(),
+            &mut mix,
+            &none,
+            &stop,
+            true,
+            &mut |_, _, _| checkpoints += 1,
+        );
+        assert_eq!(checkpoints, t.stats.episodes());
+        t
+    }
+
+    /// Computed with Q-learning's own loop before the shared one (the episode lengths;
+    /// the table's file was byte-identical): the same seed must keep giving the same
+    /// episodes and table.
+    #[test]
+    fn a_short_run_is_pinned() {
+        let t = run(12, false);
+        assert_eq!(t.stats.episodes(), 12);
+        assert!(!t.interrupted);
+        let steps: Vec<u64> = t.stats.rows.iter().map(|r| r.steps).collect();
+        let sum: f32 = (0..t.chosen.n_states()).flat_map(|s| t.chosen.q(s)).sum();
+        let pinned = [530, 145, 326, 68, 1, 140, 207, 515, 314, 504, 65, 118];
+        assert_eq!(steps, pinned);
+        assert_eq!(sum.to_bits(), 0xc34c_776f);
+        assert_eq!(t.stats.env_steps, steps.iter().sum::<u64>());
+        assert_eq!(t.updates, t.stats.env_steps);
+    }
+
+    #[test]
+    fn ctrl_c_ends_the_run_after_the_round() {
+        let t = run(5, true);
+        assert!(t.interrupted);
+        assert_eq!(t.stats.episodes(), 0);
     }
 }
