@@ -28,8 +28,13 @@ pub const TICKS_PER_REV: i64 = 1200;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::WheelTicks::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct WheelTicks {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Left wheel, ticks since start ([`TICKS_PER_REV`] per revolution).
     pub left_ticks: i64,
@@ -39,6 +44,14 @@ pub struct WheelTicks {
     /// (simulated time `tick * dt_s`) that `floe-drive`'s watchdog runs on.
     pub tick: u64,
     /// The control period, seconds (the drive's limiter steps by exactly this in lockstep).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub dt_s: f32,
     /// The episode these counts belong to (a new episode re-initialises odometry).
     pub episode: u32,
@@ -51,16 +64,38 @@ const _: () = assert!(size_of::<WheelTicks>() == 56 && align_of::<WheelTicks>() 
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::WheelCommand::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct WheelCommand {
     /// Common header (origin: the scan behind the action that led to this command).
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Left wheel angular velocity, rad/s (positive drives forward).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub left_rad_s: f32,
     /// Right wheel angular velocity, rad/s (positive drives forward).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub right_rad_s: f32,
     /// [`WheelCommand::WATCHDOG_STOP`] | [`WheelCommand::ESTOP_LATCHED`].
     pub flags: u32,
     /// Always 0.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _pad: u32,
 }
 
@@ -88,12 +123,18 @@ impl WheelCommand {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::EStop::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct EStop {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// 1 latches the e-stop, 0 releases it.
     pub engaged: u32,
     /// Always 0.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _pad: u32,
 }
 

@@ -77,28 +77,98 @@ impl TryFrom<u32> for EpisodeState {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::EpisodeStatus::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct EpisodeStatus {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Episode number, from 0.
     pub episode: u32,
     /// An [`EpisodeState`] as `u32`; read it with [`EpisodeStatus::episode_state()`].
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            flatten,
+            serialize_with = "crate::wire::episode_state::serialize",
+            deserialize_with = "crate::wire::episode_state::deserialize"
+        ),
+        schemars(with = "crate::wire::episode_state::Fields")
+    )]
     pub state: u32,
     /// Simulation ticks so far in this episode.
     pub ticks: u64,
     /// Simulated time so far, seconds.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub sim_time_s: f64,
     /// Distance driven so far, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub path_length_m: f64,
     /// Straight-line distance to the goal, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub distance_to_goal_m: f64,
     /// Smallest clearance between the robot's footprint and any obstacle so far, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub min_clearance_m: f64,
     /// Median scan-to-wheel-command latency so far, microseconds.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub e2e_p50_us: f64,
     /// 99th percentile scan-to-wheel-command latency so far, microseconds.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub e2e_p99_us: f64,
     /// Largest scan-to-wheel-command latency so far, microseconds.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub e2e_max_us: f64,
 }
 

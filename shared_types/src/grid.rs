@@ -39,22 +39,61 @@ pub const LOG_ODDS_UNKNOWN: i8 = 0;
 #[repr(C)]
 #[derive(Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::OccupancyGrid::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct OccupancyGrid {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Cells per row in use, `<= GRID_W`; also the row stride of `cells`.
     pub width: u32,
     /// Rows in use, `<= GRID_H`.
     pub height: u32,
     /// Edge length of a cell, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub resolution_m: f32,
     /// Always 0.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _pad: u32,
     /// World x of the lower-left corner of cell (0, 0), metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub origin_x: f64,
     /// World y of the lower-left corner of cell (0, 0), metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub origin_y: f64,
     /// Log-odds per cell (0 unknown, > 0 occupied, < 0 free), row-major, stride `width`.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            alias = "data",
+            serialize_with = "crate::wire::cells::serialize",
+            deserialize_with = "crate::wire::cells::deserialize"
+        ),
+        schemars(schema_with = "crate::wire::cells::schema::<GRID_CELLS>")
+    )]
     pub cells: [i8; GRID_CELLS],
 }
 
@@ -115,6 +154,12 @@ impl OccupancyGrid {
         self.resolution_m = resolution_m;
         self.origin_x = origin_x;
         self.origin_y = origin_y;
+    }
+
+    /// The cells in use: the first `width * height` (at most [`GRID_CELLS`]).
+    pub fn cells_in_use(&self) -> &[i8] {
+        let n = (self.width as usize).saturating_mul(self.height as usize);
+        &self.cells[..n.min(GRID_CELLS)]
     }
 
     /// Index of cell `(ix, iy)` into `cells`, `None` outside the grid or if the publisher sent

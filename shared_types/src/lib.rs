@@ -9,6 +9,8 @@
 //!   version is refused with [`IpcError::IncompatibleType`]. Their `Default` is all zero.
 //! - [`Topic`]s live in a [`Namespace`] as the iceoryx2 service `floe/<ns>/<topic>`.
 //! - [`qos()`] is the single table of buffer sizes and port limits.
+//! - With the feature `serde`, every sample has a JSON form (derived `serde` and JSON
+//!   Schemas, see the `wire` module), for the tools; the on-robot processes do without.
 //! - [`FloeNode`] opens [`Publisher`]s, [`Subscriber`]s and [`Listener`]s.
 //!
 //! ```
@@ -55,6 +57,8 @@ pub mod qos;
 pub mod runtime;
 pub mod scan;
 pub mod topics;
+#[cfg(feature = "serde")]
+pub mod wire;
 
 pub use drive::{EStop, TICKS_PER_REV, WheelCommand, WheelTicks};
 pub use episode::{EpisodeState, EpisodeStatus, UnknownEpisodeState};
@@ -72,3 +76,5 @@ pub use topics::{
     NAMESPACE_MAX_LEN, Namespace, NamespaceError, ServicePath, Topic, TopicSample, TopicVisitor,
     UnknownTopic,
 };
+#[cfg(feature = "serde")]
+pub use topics::{WireSample, WireVisitor};

@@ -27,12 +27,33 @@ pub const ACTIONS: usize = 5;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::TrajectoryOccupancy::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct TrajectoryOccupancy {
     /// Common header (origin: the scan the grid was updated with).
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Occupancy of the "Priority" voxels (close to the trajectory) per action.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::floats::serialize",
+            deserialize_with = "crate::wire::floats::deserialize"
+        ),
+        schemars(with = "[Option<f32>; ACTIONS]")
+    )]
     pub priority: [f32; ACTIONS],
     /// Occupancy of the "Support" voxels (farther from the trajectory) per action.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::floats::serialize",
+            deserialize_with = "crate::wire::floats::deserialize"
+        ),
+        schemars(with = "[Option<f32>; ACTIONS]")
+    )]
     pub support: [f32; ACTIONS],
 }
 
@@ -43,20 +64,50 @@ const _: () =
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Action::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct Action {
     /// Common header (origin: the scan the decision was based on).
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// The chosen action, `< ACTIONS`.
     pub index: u32,
     /// Bit `a` set: action `a` was masked by the safety shield.
     pub shield_mask: u32,
     /// Commanded forward velocity, m/s.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub v: f32,
     /// Commanded angular velocity, rad/s, counter-clockwise positive.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub omega: f32,
     /// The network's (or table's) Q-value per action.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::floats::serialize",
+            deserialize_with = "crate::wire::floats::deserialize"
+        ),
+        schemars(with = "[Option<f32>; ACTIONS]")
+    )]
     pub q_values: [f32; ACTIONS],
     /// Always 0 (keeps the layout free of implicit padding).
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _pad: u32,
 }
 

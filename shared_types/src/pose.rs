@@ -23,18 +23,63 @@ use crate::header::Header;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Pose2D::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct Pose2D {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Position x, metres (world frame).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub x: f64,
     /// Position y, metres (world frame).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub y: f64,
     /// Heading, radians, counter-clockwise from the world x axis.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub theta: f64,
     /// Forward velocity, m/s.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub v: f64,
     /// Angular velocity, rad/s, counter-clockwise positive.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub omega: f64,
 }
 
@@ -51,12 +96,33 @@ impl Pose2D {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Goal::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct Goal {
     /// Common header.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Target x, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub x: f64,
     /// Target y, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f64>")
+    )]
     pub y: f64,
 }
 

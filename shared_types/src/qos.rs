@@ -54,7 +54,7 @@ pub struct Qos {
 }
 
 impl Qos {
-    const fn new(
+    pub(crate) const fn new(
         subscriber_buffer: usize,
         history: usize,
         max_publishers: usize,
@@ -98,37 +98,9 @@ impl Qos {
     }
 }
 
-/// The QoS of `topic`.
-///
-/// | topic | buffer | history | publishers | subscribers | why |
-/// |---|---|---|---|---|---|
-/// | scan | 4 | 0 | 2 | 2 + 8 | slam, policy; realtime consumers want the newest, 4 rides out a hiccup |
-/// | wheel_ticks | 4 | 0 | 2 | 1 + 8 | drive; counts are cumulative, a lost sample loses nothing |
-/// | ground_truth | 4 | 0 | 2 | 2 + 8 | evaluator, viz |
-/// | episode | 8 | 1 | 2 | 2 + 8 | supervisor, evaluator; terminal states must not be overwritten by a slow reader, late joiners see the current episode |
-/// | grid | 2 | 1 | 2 | 2 + 8 | viz, `floe map`; 64 KiB, only the newest matters, late viewers get the current map |
-/// | trajectory_occupancy | 4 | 0 | 2 | 1 + 8 | policy |
-/// | pose_estimate | 4 | 0 | 2 | 1 + 8 | policy |
-/// | odom | 4 | 0 | 2 | 2 + 8 | slam, policy |
-/// | goal | 4 | 1 | 4 | 2 + 8 | policy, slam; set by supervisor, scenario, CLI or viz; late joiners must know the goal |
-/// | action | 4 | 0 | 2 | 1 + 8 | drive |
-/// | wheel_cmd | 4 | 0 | 2 | 1 + 8 | sim |
-/// | estop | 8 | 1 | 4 | 1 + 8 | drive; several sources (CLI, supervisor, viz); engage and release both matter; a restarted drive must see a latched stop |
+/// The QoS of `topic`, from the topic table (see [`Topic`], whose rows say why).
 pub const fn qos(topic: Topic) -> Qos {
-    match topic {
-        Topic::Scan => Qos::new(4, 0, 2, 2),
-        Topic::WheelTicks => Qos::new(4, 0, 2, 1),
-        Topic::GroundTruth => Qos::new(4, 0, 2, 2),
-        Topic::Episode => Qos::new(8, 1, 2, 2),
-        Topic::Grid => Qos::new(2, 1, 2, 2),
-        Topic::TrajectoryOccupancy => Qos::new(4, 0, 2, 1),
-        Topic::PoseEstimate => Qos::new(4, 0, 2, 1),
-        Topic::Odom => Qos::new(4, 0, 2, 2),
-        Topic::Goal => Qos::new(4, 1, 4, 2),
-        Topic::Action => Qos::new(4, 0, 2, 1),
-        Topic::WheelCommand => Qos::new(4, 0, 2, 1),
-        Topic::EStop => Qos::new(8, 1, 4, 1),
-    }
+    topic.qos()
 }
 
 #[cfg(test)]

@@ -38,18 +38,63 @@ pub const NO_RETURN: f32 = f32::INFINITY;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::LaserScan::v1")]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
+)]
 pub struct LaserScan {
     /// Common header; `origin_stamp_ns == stamp_ns` for a scan.
+    #[cfg_attr(feature = "serde", serde(alias = "floe_header"))]
     pub header: Header,
     /// Angle of beam 0 in the robot frame, radians (CCW positive, 0 = forward).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub angle_min: f32,
     /// Angle between two consecutive beams, radians.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub angle_increment: f32,
     /// Shortest range the sensor can measure, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub range_min: f32,
     /// Longest range the sensor can measure, metres.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::float::serialize",
+            deserialize_with = "crate::wire::float::deserialize"
+        ),
+        schemars(with = "Option<f32>")
+    )]
     pub range_max: f32,
     /// Measured ranges in metres; [`NO_RETURN`] (`f32::INFINITY`) where no echo came back.
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            serialize_with = "crate::wire::ranges::serialize",
+            deserialize_with = "crate::wire::ranges::deserialize"
+        ),
+        schemars(schema_with = "crate::wire::ranges::schema::<SCAN_BEAMS>")
+    )]
     pub ranges: [f32; SCAN_BEAMS],
 }
 

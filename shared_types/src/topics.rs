@@ -28,6 +28,7 @@ use crate::grid::OccupancyGrid;
 use crate::header::Header;
 use crate::policy::{Action, TrajectoryOccupancy};
 use crate::pose::{Goal, Pose2D};
+use crate::qos::Qos;
 use crate::scan::LaserScan;
 
 /// Longest namespace, in bytes.
@@ -204,41 +205,140 @@ impl fmt::Debug for Namespace {
     }
 }
 
-/// Every topic of a floe stack.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Topic {
+/// The topic table: every topic of a floe stack, with its name, sample type, QoS and
+/// whether it is a control input. Everything that lists topics is generated from it: the
+/// [`Topic`] enum, [`Topic::all()`], [`Topic::name()`], [`Topic::visit()`] (and with the
+/// `serde` feature [`Topic::visit_wire()`]), [`qos()`](crate::qos()) and
+/// [`Topic::is_control_input()`].
+///
+/// QoS columns: `qos(subscriber buffer, history, publishers, the stack's own subscribers)`;
+/// [`TAPS`](crate::TAPS) subscriber slots are added for inspectors (see [`crate::qos`] for the
+/// rules, the comment of each row for the reason).
+macro_rules! topic_table {
+    ($(
+        $(#[$doc:meta])*
+        $variant:ident = $name:literal: $sample:ty,
+            qos($buffer:literal, $history:literal, $publishers:literal, $consumers:literal),
+            control_input: $control:literal,
+            why: $why:literal;
+    )*) => {
+        /// Every topic of a floe stack: the topic table.
+        ///
+        /// | topic | sample | subscriber buffer | history | publishers | subscribers | control input | why |
+        /// |---|---|---|---|---|---|---|---|
+        $(
+            #[doc = concat!(
+                "| `", $name, "` | [`", stringify!($sample), "`] | ", stringify!($buffer), " | ",
+                stringify!($history), " | ", stringify!($publishers), " | ", stringify!($consumers),
+                " + 8 | ", stringify!($control), " | ", $why, " |"
+            )]
+        )*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Topic {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl Topic {
+            const ALL: [Topic; [$($name),*].len()] = [$(Topic::$variant),*];
+
+            /// The topic's name, the last element of its service name.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Topic::$variant => $name,)*
+                }
+            }
+
+            /// The QoS of the topic's services (see [`crate::qos`]).
+            pub const fn qos(self) -> Qos {
+                match self {
+                    $(Topic::$variant => Qos::new($buffer, $history, $publishers, $consumers),)*
+                }
+            }
+
+            /// Whether the topic is a control input: commands that people and tools
+            /// outside the stack send into it (the goal, the e-stop), several parties may
+            /// publish on it, and a late-starting process must see the last command.
+            pub const fn is_control_input(self) -> bool {
+                match self {
+                    $(Topic::$variant => $control,)*
+                }
+            }
+
+            /// Runs `visitor` with the sample type of this topic, for code that picks the
+            /// topic at run time (an inspector tapping `floe topic echo scan`).
+            pub fn visit<V: TopicVisitor>(self, visitor: V) -> V::Output {
+                match self {
+                    $(Topic::$variant => visitor.visit::<$sample>(self),)*
+                }
+            }
+
+            /// Like [`Topic::visit()`], with the sample type's JSON form
+            /// ([`WireSample`]).
+            #[cfg(feature = "serde")]
+            pub fn visit_wire<V: WireVisitor>(self, visitor: V) -> V::Output {
+                match self {
+                    $(Topic::$variant => visitor.visit::<$sample>(self),)*
+                }
+            }
+        }
+    };
+}
+
+topic_table! {
     /// [`LaserScan`], from `floe-sim`.
-    Scan,
+    Scan = "scan": LaserScan, qos(4, 0, 2, 2), control_input: false,
+        why: "slam, policy; realtime consumers want the newest, 4 rides out a hiccup";
     /// [`WheelTicks`], from `floe-sim`.
-    WheelTicks,
+    WheelTicks = "wheel_ticks": WheelTicks, qos(4, 0, 2, 1), control_input: false,
+        why: "drive; counts are cumulative, a lost sample loses nothing";
     /// [`Pose2D`], the simulator's true pose, from `floe-sim`.
-    GroundTruth,
+    GroundTruth = "ground_truth": Pose2D, qos(4, 0, 2, 2), control_input: false,
+        why: "evaluator, viz";
     /// [`EpisodeStatus`], from `floe-sim`.
-    Episode,
+    Episode = "episode": EpisodeStatus, qos(8, 1, 2, 2), control_input: false,
+        why: "supervisor, evaluator; terminal states must not be overwritten by a slow reader, late joiners see the current episode";
     /// [`OccupancyGrid`], from `floe-slam`.
-    Grid,
+    Grid = "grid": OccupancyGrid, qos(2, 1, 2, 2), control_input: false,
+        why: "viz, `floe map`; 64 KiB, only the newest matters, late viewers get the current map";
     /// [`TrajectoryOccupancy`], from `floe-slam`.
-    TrajectoryOccupancy,
+    TrajectoryOccupancy = "trajectory_occupancy": TrajectoryOccupancy, qos(4, 0, 2, 1), control_input: false,
+        why: "policy";
     /// [`Pose2D`], the SLAM estimate, from `floe-slam`.
-    PoseEstimate,
+    PoseEstimate = "pose_estimate": Pose2D, qos(4, 0, 2, 1), control_input: false,
+        why: "policy";
     /// [`Pose2D`], wheel odometry, from `floe-drive`.
-    Odom,
+    Odom = "odom": Pose2D, qos(4, 0, 2, 2), control_input: false,
+        why: "slam, policy";
     /// [`Goal`], from the supervisor, a scenario or a user.
-    Goal,
+    Goal = "goal": Goal, qos(4, 1, 4, 2), control_input: true,
+        why: "policy, slam; set by supervisor, scenario, CLI or viz; late joiners must know the goal";
     /// [`Action`], from `floe-policy`.
-    Action,
+    Action = "action": Action, qos(4, 0, 2, 1), control_input: false,
+        why: "drive";
     /// [`WheelCommand`], from `floe-drive`.
-    WheelCommand,
+    WheelCommand = "wheel_cmd": WheelCommand, qos(4, 0, 2, 1), control_input: false,
+        why: "sim";
     /// [`EStop`], from anyone who may stop the robot.
-    EStop,
+    EStop = "estop": EStop, qos(8, 1, 4, 1), control_input: true,
+        why: "drive; several sources (CLI, supervisor, viz); engage and release both matter; a restarted drive must see a latched stop";
 }
 
 /// A topic name that is not one of [`Topic::all()`].
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown topic {0:?} (known: scan, wheel_ticks, ground_truth, episode, grid, trajectory_occupancy, pose_estimate, odom, goal, action, wheel_cmd, estop)"
-)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct UnknownTopic(pub String);
+
+impl fmt::Display for UnknownTopic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown topic {:?} (known: ", self.0)?;
+        for (i, t) in Topic::all().iter().enumerate() {
+            let sep = if i == 0 { "" } else { ", " };
+            write!(f, "{sep}{t}")?;
+        }
+        f.write_str(")")
+    }
+}
+
+impl std::error::Error for UnknownTopic {}
 
 /// Generic code run for the sample type of a topic chosen at run time; see [`Topic::visit()`].
 pub trait TopicVisitor {
@@ -248,43 +348,34 @@ pub trait TopicVisitor {
     fn visit<T: TopicSample>(self, topic: Topic) -> Self::Output;
 }
 
-impl Topic {
-    const ALL: [Topic; 12] = [
-        Topic::Scan,
-        Topic::WheelTicks,
-        Topic::GroundTruth,
-        Topic::Episode,
-        Topic::Grid,
-        Topic::TrajectoryOccupancy,
-        Topic::PoseEstimate,
-        Topic::Odom,
-        Topic::Goal,
-        Topic::Action,
-        Topic::WheelCommand,
-        Topic::EStop,
-    ];
+/// A sample type with its JSON form (feature `serde`): `serde` derives and a derived JSON
+/// Schema (see [`crate::wire`]). Every sample type of the topic table is one.
+#[cfg(feature = "serde")]
+pub trait WireSample:
+    TopicSample + serde::Serialize + serde::de::DeserializeOwned + schemars::JsonSchema
+{
+}
 
+#[cfg(feature = "serde")]
+impl<T> WireSample for T where
+    T: TopicSample + serde::Serialize + serde::de::DeserializeOwned + schemars::JsonSchema
+{
+}
+
+/// Generic code run for the sample type of a topic chosen at run time, with its JSON form;
+/// see [`Topic::visit_wire()`] (feature `serde`).
+#[cfg(feature = "serde")]
+pub trait WireVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Called with `T` = the sample type of `topic`.
+    fn visit<T: WireSample>(self, topic: Topic) -> Self::Output;
+}
+
+impl Topic {
     /// All topics.
     pub const fn all() -> &'static [Topic] {
         &Self::ALL
-    }
-
-    /// The topic's name, the last element of its service name.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Topic::Scan => "scan",
-            Topic::WheelTicks => "wheel_ticks",
-            Topic::GroundTruth => "ground_truth",
-            Topic::Episode => "episode",
-            Topic::Grid => "grid",
-            Topic::TrajectoryOccupancy => "trajectory_occupancy",
-            Topic::PoseEstimate => "pose_estimate",
-            Topic::Odom => "odom",
-            Topic::Goal => "goal",
-            Topic::Action => "action",
-            Topic::WheelCommand => "wheel_cmd",
-            Topic::EStop => "estop",
-        }
     }
 
     /// The iceoryx2 type name of the topic's sample type (e.g. `floe::LaserScan::v1`).
@@ -318,23 +409,6 @@ impl Topic {
             topic: self,
         }
         .to_string()
-    }
-
-    /// Runs `visitor` with the sample type of this topic, for code that picks the topic at run
-    /// time (an inspector tapping `floe topic echo scan`).
-    pub fn visit<V: TopicVisitor>(self, visitor: V) -> V::Output {
-        match self {
-            Topic::Scan => visitor.visit::<LaserScan>(self),
-            Topic::WheelTicks => visitor.visit::<WheelTicks>(self),
-            Topic::GroundTruth | Topic::PoseEstimate | Topic::Odom => visitor.visit::<Pose2D>(self),
-            Topic::Episode => visitor.visit::<EpisodeStatus>(self),
-            Topic::Grid => visitor.visit::<OccupancyGrid>(self),
-            Topic::TrajectoryOccupancy => visitor.visit::<TrajectoryOccupancy>(self),
-            Topic::Goal => visitor.visit::<Goal>(self),
-            Topic::Action => visitor.visit::<Action>(self),
-            Topic::WheelCommand => visitor.visit::<WheelCommand>(self),
-            Topic::EStop => visitor.visit::<EStop>(self),
-        }
     }
 }
 
@@ -435,6 +509,12 @@ mod tests {
             assert_eq!(t.name().parse::<Topic>(), Ok(*t));
         }
         assert_eq!(Topic::all().len(), 12);
+        let control: Vec<Topic> = Topic::all()
+            .iter()
+            .copied()
+            .filter(|t| t.is_control_input())
+            .collect();
+        assert_eq!(control, [Topic::Goal, Topic::EStop]);
         let err = "lidar".parse::<Topic>().unwrap_err().to_string();
         assert!(
             err.contains("\"lidar\"") && err.contains("wheel_cmd"),

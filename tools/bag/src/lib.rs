@@ -16,7 +16,7 @@
 //! | `scan` | `foxglove.LaserScan` | `timestamp`, `frame_id` (`base_link`), `pose`, `start_angle`, `end_angle`, `ranges`, `intensities` |
 //! | `ground_truth`, `odom`, `pose_estimate`, `goal` | `foxglove.PoseInFrame` | `timestamp`, `frame_id` (`world`), `pose` (yaw as a quaternion) |
 //! | `grid` | `foxglove.Grid` | `timestamp`, `frame_id` (`world`), `pose` (the lower-left corner), `column_count`, `cell_size`, `row_stride`, `cell_stride`, `fields` (`log_odds`, `int8`), `data` (base64) |
-//! | the others | the floe type name, e.g. `floe::WheelTicks::v1` | (plain JSON, see [`floe_topic::codec`]) |
+//! | the others | the floe type name, e.g. `floe::WheelTicks::v1` | (plain JSON with the type's derived JSON Schema, see [`floe_topic::codec`]) |
 //!
 //! When `pose_estimate` is recorded, a derived channel `/tf` (`foxglove.FrameTransform`,
 //! `world` -> `base_link`) lets Foxglove's 3D panel place the scans on the grid; it carries
@@ -30,14 +30,46 @@
 //! times when the recorder received them; the MCAP sequence is `header.seq` (low 32 bits).
 //! The `floe` metadata record holds the namespace and the wall-clock time of the monotonic
 //! clock's zero (`unix_time_at_monotonic_zero_ns`), to date a recording.
+//!
+//! [`RecordingWriter`] writes such files (`floe record`), [`read_recording`] reads them back
+//! (`floe replay`); [`foxglove`] holds Foxglove's message types.
+//!
+//! ```
+//! use floe_bag::{RecordingWriter, message_json, read_recording};
+//! use floe_topic::codec::Codec;
+//! use shared_types::{Header, Namespace, Topic, WheelTicks};
+//!
+//! let ns = Namespace::new("doc").unwrap();
+//! let mut file = std::io::Cursor::new(Vec::new());
+//! let mut w = RecordingWriter::create(&mut file, &ns, &[Topic::WheelTicks], 0).unwrap();
+//! let ticks = WheelTicks { header: Header::at(5), left_ticks: -3, ..WheelTicks::default() };
+//! let data = serde_json::to_vec(&message_json(Topic::WheelTicks, &ticks).unwrap()).unwrap();
+//! w.write(Topic::WheelTicks, 1, 5, 6, &data).unwrap();
+//! w.finish().unwrap();
+//!
+//! let read = read_recording(file.get_ref(), &[]).unwrap();
+//! assert_eq!(read.messages.len(), 1);
+//! assert_eq!(WheelTicks::from_json_slice(&read.messages[0].data).unwrap(), ticks);
+//! ```
 
 use std::any::Any;
 use std::collections::BTreeMap;
+use std::io::{Seek, Write};
 
-use serde_json::{Map, Value, json};
-use shared_types::{Goal, LaserScan, Namespace, OccupancyGrid, Pose2D, SCAN_BEAMS, Topic};
+use base64::Engine as _;
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions};
+use serde::Serialize;
+use serde_json::{Map, Value};
+use shared_types::{
+    Goal, Header, LaserScan, Namespace, OccupancyGrid, Pose2D, SCAN_BEAMS, Topic, wire,
+};
 
-use floe_topic::codec::{self, Codec, CodecVisitor, OccupancyGridExt, f32_json, f64_json};
+use floe_topic::codec::{self, Codec, CodecVisitor};
+
+pub mod foxglove;
+
+pub use foxglove::json_schema as foxglove_json_schema;
 
 /// The message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "json";
@@ -75,7 +107,7 @@ struct PlainSchema;
 impl CodecVisitor for PlainSchema {
     type Output = Value;
     fn visit<T: Codec>(self, _: Topic) -> Value {
-        T::json_schema()
+        T::schema()
     }
 }
 
@@ -102,192 +134,65 @@ pub fn channel_spec(topic: Topic, ns: &Namespace) -> ChannelSpec {
     }
 }
 
-// ---------------------------------------------------------------- Foxglove schemas
-
-fn time_schema() -> Value {
-    json!({"type": "object", "title": "time", "properties": {
-        "sec": {"type": "integer", "minimum": 0},
-        "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}})
-}
-
-fn vector3_schema() -> Value {
-    json!({"title": "foxglove.Vector3", "type": "object", "properties": {
-        "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}},
-        "required": ["x", "y", "z"]})
-}
-
-fn quaternion_schema() -> Value {
-    json!({"title": "foxglove.Quaternion", "type": "object", "properties": {
-        "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"},
-        "w": {"type": "number"}}, "required": ["x", "y", "z", "w"]})
-}
-
-fn pose_schema() -> Value {
-    json!({"title": "foxglove.Pose", "type": "object", "properties": {
-        "position": vector3_schema(), "orientation": quaternion_schema()},
-        "required": ["position", "orientation"]})
-}
-
-/// The JSON Schema of one of Foxglove's well-known message types that floe writes
-/// (`foxglove.LaserScan`, `foxglove.PoseInFrame`, `foxglove.Grid`,
-/// `foxglove.FrameTransform`), as Foxglove's schema repository defines them (the optional
-/// `message_id` and `lineage` left out). Floe's own fields travel next to them; the schemas
-/// allow additional properties.
-pub fn foxglove_json_schema(name: &str) -> Value {
-    let (description, props, required): (&str, Value, Value) = match name {
-        "foxglove.LaserScan" => (
-            "A single scan from a planar laser range-finder",
-            json!({
-                "timestamp": time_schema(),
-                "frame_id": {"type": "string"},
-                "pose": pose_schema(),
-                "start_angle": {"type": "number", "description": "Bearing of first point, in radians"},
-                "end_angle": {"type": "number", "description": "Bearing of last point, in radians"},
-                "ranges": {"type": "array", "items": {"type": "number"}},
-                "intensities": {"type": "array", "items": {"type": "number"}},
-            }),
-            json!([
-                "timestamp",
-                "frame_id",
-                "pose",
-                "start_angle",
-                "end_angle",
-                "ranges",
-                "intensities"
-            ]),
-        ),
-        "foxglove.PoseInFrame" => (
-            "A timestamped pose for an object or reference frame in 3D space",
-            json!({"timestamp": time_schema(), "frame_id": {"type": "string"}, "pose": pose_schema()}),
-            json!(["timestamp", "frame_id", "pose"]),
-        ),
-        "foxglove.Grid" => (
-            "A 2D grid of data",
-            json!({
-                "timestamp": time_schema(),
-                "frame_id": {"type": "string"},
-                "pose": pose_schema(),
-                "column_count": {"type": "integer", "minimum": 0},
-                "cell_size": {"title": "foxglove.Vector2", "type": "object", "properties": {
-                    "x": {"type": "number"}, "y": {"type": "number"}}},
-                "row_stride": {"type": "integer", "minimum": 0},
-                "cell_stride": {"type": "integer", "minimum": 0},
-                "fields": {"type": "array", "items": {
-                    "title": "foxglove.PackedElementField", "type": "object", "properties": {
-                        "name": {"type": "string"},
-                        "offset": {"type": "integer", "minimum": 0},
-                        "type": {"title": "foxglove.NumericType", "oneOf": [
-                            {"title": "UNKNOWN", "const": 0}, {"title": "UINT8", "const": 1},
-                            {"title": "INT8", "const": 2}, {"title": "UINT16", "const": 3},
-                            {"title": "INT16", "const": 4}, {"title": "UINT32", "const": 5},
-                            {"title": "INT32", "const": 6}, {"title": "FLOAT32", "const": 7},
-                            {"title": "FLOAT64", "const": 8}]}}}},
-                "data": {"type": "string", "contentEncoding": "base64"},
-            }),
-            json!([]),
-        ),
-        "foxglove.FrameTransform" => (
-            "A transform between two reference frames in 3D space",
-            json!({
-                "timestamp": time_schema(),
-                "parent_frame_id": {"type": "string"},
-                "child_frame_id": {"type": "string"},
-                "translation": vector3_schema(),
-                "rotation": quaternion_schema(),
-            }),
-            json!([
-                "timestamp",
-                "parent_frame_id",
-                "child_frame_id",
-                "translation",
-                "rotation"
-            ]),
-        ),
-        _ => return json!({}),
-    };
-    json!({"title": name, "description": description, "type": "object",
-        "properties": props, "required": required})
-}
-
 // ---------------------------------------------------------------- messages
 
-/// Foxglove's `time`: seconds and nanoseconds.
+/// Foxglove's `time` as JSON.
 pub fn time_json(ns: u64) -> Value {
-    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+    to_value(&foxglove::Time::from_ns(ns))
 }
 
-fn yaw_quaternion(theta: f64) -> Value {
-    let (s, c) = if theta.is_finite() {
-        (theta * 0.5).sin_cos()
-    } else {
-        (0.0, 1.0)
+fn to_value(v: &impl Serialize) -> Value {
+    // floe's messages are plain numbers, strings and arrays: serialisation cannot fail
+    serde_json::to_value(v).unwrap_or(Value::Null)
+}
+
+/// `sample`'s own fields with the Foxglove message's next to them; floe's `header` becomes
+/// `floe_header`.
+fn on_foxglove_channel(sample: &impl Codec, foxglove: &impl Serialize) -> Value {
+    let mut m = match sample.to_json() {
+        Value::Object(m) => m,
+        _ => Map::new(),
     };
-    json!({"x": 0.0, "y": 0.0, "z": s, "w": c})
-}
-
-fn pose_json(x: f64, y: f64, theta: f64) -> Value {
-    json!({"position": {"x": f64_json(x), "y": f64_json(y), "z": 0.0},
-        "orientation": yaw_quaternion(theta)})
-}
-
-fn insert(v: &mut Value, fields: Value) {
-    if let (Value::Object(m), Value::Object(f)) = (v, fields) {
+    if let Some(h) = m.remove("header") {
+        // Foxglove takes any message with a top-level `header` for a ROS message
+        m.insert("floe_header".into(), h);
+    }
+    if let Value::Object(f) = to_value(foxglove) {
         m.extend(f);
     }
+    Value::Object(m)
 }
 
 /// The JSON message of one sample of `topic` (`sample` is the topic's sample type; `None` if
 /// it is not).
 pub fn message_json(topic: Topic, sample: &dyn Any) -> Option<Value> {
-    let mut v = plain_or_foxglove(topic, sample)?;
-    if foxglove_schema(topic).is_some()
-        && let Value::Object(m) = &mut v
-        && let Some(h) = m.remove("header")
-    {
-        // Foxglove takes any message with a top-level `header` for a ROS message
-        m.insert("floe_header".into(), h);
-    }
-    Some(v)
-}
-
-fn plain_or_foxglove(topic: Topic, sample: &dyn Any) -> Option<Value> {
     match topic {
         Topic::Scan => {
             let s = sample.downcast_ref::<LaserScan>()?;
-            let mut v = s.to_json();
             let end = s.angle_min + (SCAN_BEAMS - 1) as f32 * s.angle_increment;
-            insert(
-                &mut v,
-                json!({
-                    "timestamp": time_json(s.header.stamp_ns),
-                    "frame_id": "base_link",
-                    "pose": pose_json(0.0, 0.0, 0.0),
-                    "start_angle": f32_json(s.angle_min),
-                    "end_angle": f32_json(end),
-                    "intensities": [],
-                }),
-            );
-            Some(v)
+            let scan = foxglove::LaserScan {
+                timestamp: foxglove::Time::from_ns(s.header.stamp_ns),
+                frame_id: "base_link",
+                pose: foxglove::Pose::planar(0.0, 0.0, 0.0),
+                start_angle: s.angle_min,
+                end_angle: end,
+                intensities: [],
+            };
+            Some(on_foxglove_channel(s, &scan))
         }
         Topic::GroundTruth | Topic::Odom | Topic::PoseEstimate => {
             let p = sample.downcast_ref::<Pose2D>()?;
-            let mut v = p.to_json();
-            insert(
-                &mut v,
-                json!({"timestamp": time_json(p.header.stamp_ns), "frame_id": "world",
-                    "pose": pose_json(p.x, p.y, p.theta)}),
-            );
-            Some(v)
+            Some(on_foxglove_channel(
+                p,
+                &pose_in_world(&p.header, p.x, p.y, p.theta),
+            ))
         }
         Topic::Goal => {
             let g = sample.downcast_ref::<Goal>()?;
-            let mut v = g.to_json();
-            insert(
-                &mut v,
-                json!({"timestamp": time_json(g.header.stamp_ns), "frame_id": "world",
-                    "pose": pose_json(g.x, g.y, 0.0)}),
-            );
-            Some(v)
+            Some(on_foxglove_channel(
+                g,
+                &pose_in_world(&g.header, g.x, g.y, 0.0),
+            ))
         }
         Topic::Grid => sample.downcast_ref::<OccupancyGrid>().map(grid_json),
         _ => {
@@ -303,47 +208,74 @@ fn plain_or_foxglove(topic: Topic, sample: &dyn Any) -> Option<Value> {
     }
 }
 
-/// The grid as `foxglove.Grid` plus floe's fields (the cells only once, as `data`).
+fn pose_in_world(h: &Header, x: f64, y: f64, theta: f64) -> foxglove::PoseInFrame {
+    foxglove::PoseInFrame {
+        timestamp: foxglove::Time::from_ns(h.stamp_ns),
+        frame_id: "world",
+        pose: foxglove::Pose::planar(x, y, theta),
+    }
+}
+
+/// The grid on its `foxglove.Grid` channel: floe's fields but the cells, which travel once,
+/// as Foxglove's `data` (the cells in use).
+#[derive(Serialize)]
+struct GridMessage<'a> {
+    floe_header: &'a Header,
+    width: u32,
+    height: u32,
+    #[serde(serialize_with = "wire::float::serialize")]
+    resolution_m: f32,
+    #[serde(serialize_with = "wire::float::serialize")]
+    origin_x: f64,
+    #[serde(serialize_with = "wire::float::serialize")]
+    origin_y: f64,
+    #[serde(flatten)]
+    foxglove: foxglove::Grid,
+}
+
 fn grid_json(g: &OccupancyGrid) -> Value {
-    let n = g.in_use();
-    let bytes: Vec<u8> = g.cells[..n].iter().map(|c| *c as u8).collect();
-    let mut m = Map::new();
-    m.insert("header".into(), codec::header_json(&g.header));
-    m.insert("width".into(), g.width.into());
-    m.insert("height".into(), g.height.into());
-    m.insert("resolution_m".into(), f32_json(g.resolution_m));
-    m.insert("origin_x".into(), f64_json(g.origin_x));
-    m.insert("origin_y".into(), f64_json(g.origin_y));
-    m.insert("timestamp".into(), time_json(g.header.stamp_ns));
-    m.insert("frame_id".into(), "world".into());
-    m.insert("pose".into(), pose_json(g.origin_x, g.origin_y, 0.0));
-    m.insert("column_count".into(), g.width.into());
-    let res = f32_json(g.resolution_m);
-    m.insert("cell_size".into(), json!({"x": res, "y": res}));
-    m.insert("row_stride".into(), g.width.into());
-    m.insert("cell_stride".into(), 1.into());
-    m.insert(
-        "fields".into(),
-        json!([{"name": "log_odds", "offset": 0, "type": 2}]),
-    );
-    m.insert("data".into(), codec::base64_encode(&bytes).into());
-    Value::Object(m)
+    let bytes: Vec<u8> = g.cells_in_use().iter().map(|c| *c as u8).collect();
+    let res = f64::from(g.resolution_m);
+    to_value(&GridMessage {
+        floe_header: &g.header,
+        width: g.width,
+        height: g.height,
+        resolution_m: g.resolution_m,
+        origin_x: g.origin_x,
+        origin_y: g.origin_y,
+        foxglove: foxglove::Grid {
+            timestamp: foxglove::Time::from_ns(g.header.stamp_ns),
+            frame_id: "world",
+            pose: foxglove::Pose::planar(g.origin_x, g.origin_y, 0.0),
+            column_count: g.width,
+            cell_size: foxglove::Vector2 { x: res, y: res },
+            row_stride: g.width,
+            cell_stride: 1,
+            fields: [foxglove::PackedElementField {
+                name: "log_odds",
+                offset: 0,
+                numeric_type: foxglove::INT8,
+            }],
+            data: base64::engine::general_purpose::STANDARD.encode(&bytes),
+        },
+    })
 }
 
 /// The `/tf` message for a pose estimate: `world` -> `base_link`.
 pub fn transform_json(p: &Pose2D) -> Value {
-    json!({
-        "timestamp": time_json(p.header.stamp_ns),
-        "parent_frame_id": "world",
-        "child_frame_id": "base_link",
-        "translation": {"x": f64_json(p.x), "y": f64_json(p.y), "z": 0.0},
-        "rotation": yaw_quaternion(p.theta),
+    let pose = foxglove::Pose::planar(p.x, p.y, p.theta);
+    to_value(&foxglove::FrameTransform {
+        timestamp: foxglove::Time::from_ns(p.header.stamp_ns),
+        parent_frame_id: "world",
+        child_frame_id: "base_link",
+        translation: pose.position,
+        rotation: pose.orientation,
     })
 }
 
 /// The header of a recorded message (`header`, or `floe_header` on Foxglove-schema
 /// channels), if it has one.
-pub fn message_header(v: &Value) -> Option<shared_types::Header> {
+pub fn message_header(v: &Value) -> Option<Header> {
     codec::decode_header(v).ok()
 }
 
@@ -367,6 +299,226 @@ pub fn channel_topic(metadata: &BTreeMap<String, String>) -> Result<Option<Topic
     }
 }
 
+// ---------------------------------------------------------------- writing
+
+/// An MCAP file being recorded: lz4 chunks, one channel per topic (plus `/tf` when the pose
+/// estimate is recorded), the `floe` metadata record.
+pub struct RecordingWriter<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: BTreeMap<Topic, u16>,
+    tf: Option<u16>,
+}
+
+impl<W: Write + Seek> RecordingWriter<W> {
+    /// Starts a recording of `topics` of namespace `ns` into `w`;
+    /// `unix_time_at_monotonic_zero_ns` dates it.
+    pub fn create(
+        w: W,
+        ns: &Namespace,
+        topics: &[Topic],
+        unix_time_at_monotonic_zero_ns: u64,
+    ) -> Result<Self, mcap::McapError> {
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Lz4))
+            .profile("")
+            .chunk_size(Some(4 * 1024 * 1024));
+        let mut writer = options.create(w)?;
+        writer.write_metadata(&Metadata {
+            name: "floe".into(),
+            metadata: BTreeMap::from([
+                ("namespace".into(), ns.to_string()),
+                ("clock".into(), "CLOCK_MONOTONIC".into()),
+                (
+                    "unix_time_at_monotonic_zero_ns".into(),
+                    unix_time_at_monotonic_zero_ns.to_string(),
+                ),
+                (
+                    "recorder".into(),
+                    format!("floe-record {}", env!("CARGO_PKG_VERSION")),
+                ),
+            ]),
+        })?;
+        let mut channels = BTreeMap::new();
+        for &topic in topics {
+            let spec = channel_spec(topic, ns);
+            let sid = writer.add_schema(
+                &spec.schema_name,
+                SCHEMA_ENCODING,
+                spec.schema.to_string().as_bytes(),
+            )?;
+            let id = writer.add_channel(sid, &spec.mcap_topic, MESSAGE_ENCODING, &spec.metadata)?;
+            channels.insert(topic, id);
+        }
+        let tf = if topics.contains(&Topic::PoseEstimate) {
+            let schema = foxglove_json_schema("foxglove.FrameTransform").to_string();
+            let sid = writer.add_schema(
+                "foxglove.FrameTransform",
+                SCHEMA_ENCODING,
+                schema.as_bytes(),
+            )?;
+            Some(writer.add_channel(sid, TF_TOPIC, MESSAGE_ENCODING, &BTreeMap::new())?)
+        } else {
+            None
+        };
+        Ok(Self {
+            writer,
+            channels,
+            tf,
+        })
+    }
+
+    /// Writes one message of `topic` (its JSON, [`message_json`]); a topic that is not
+    /// recorded is ignored.
+    pub fn write(
+        &mut self,
+        topic: Topic,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), mcap::McapError> {
+        let Some(&channel_id) = self.channels.get(&topic) else {
+            return Ok(());
+        };
+        self.write_to(channel_id, sequence, log_time, publish_time, data)
+    }
+
+    /// Writes one `/tf` message ([`transform_json`]); `false` if `/tf` is not recorded.
+    pub fn write_tf(
+        &mut self,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<bool, mcap::McapError> {
+        let Some(channel_id) = self.tf else {
+            return Ok(false);
+        };
+        self.write_to(channel_id, sequence, log_time, publish_time, data)?;
+        Ok(true)
+    }
+
+    fn write_to(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), mcap::McapError> {
+        self.writer.write_to_known_channel(
+            &MessageHeader {
+                channel_id,
+                sequence,
+                log_time,
+                publish_time,
+            },
+            data,
+        )
+    }
+
+    /// Whether `/tf` is recorded.
+    pub fn has_tf(&self) -> bool {
+        self.tf.is_some()
+    }
+
+    /// Closes the current chunk: everything written so far survives a kill.
+    pub fn flush(&mut self) -> Result<(), mcap::McapError> {
+        self.writer.flush()
+    }
+
+    /// Writes the summary and indexes and closes the file.
+    pub fn finish(mut self) -> Result<(), mcap::McapError> {
+        self.writer.finish().map(|_| ())
+    }
+}
+
+// ---------------------------------------------------------------- reading
+
+/// A recording could not be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The bytes do not start with the MCAP magic.
+    #[error("it is not an MCAP file (it does not start with the MCAP magic)")]
+    NotMcap,
+    /// The MCAP structure is broken before the first message.
+    #[error("it is not a readable MCAP file: {0}")]
+    Unreadable(#[from] mcap::McapError),
+}
+
+/// One replayable message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedMessage {
+    /// Its log time (the sample's `header.stamp_ns`).
+    pub log_time: u64,
+    /// Its topic.
+    pub topic: Topic,
+    /// The JSON message (decode it with [`Codec::from_json_slice`]).
+    pub data: Vec<u8>,
+}
+
+/// What [`read_recording`] found.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// Every replayable message, sorted by log time (equal times keep the file's order).
+    pub messages: Vec<RecordedMessage>,
+    /// Channels not replayed and why, and where a damaged file was cut short.
+    pub warnings: Vec<String>,
+}
+
+/// Reads every replayable message of an MCAP file (of the `wanted` topics; all if empty).
+/// A file cut short (a recorder that was killed) is read up to its last complete chunk.
+pub fn read_recording(bytes: &[u8], wanted: &[Topic]) -> Result<Recording, ReadError> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(ReadError::NotMcap);
+    }
+    let mut warnings = Vec::new();
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())?;
+    let mut messages = Vec::new();
+    let mut refused: BTreeMap<String, String> = BTreeMap::new();
+    for (read_count, m) in stream.enumerate() {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                warnings.push(format!(
+                    "the file is damaged or cut short after {read_count} messages ({e}); replaying those"
+                ));
+                break;
+            }
+        };
+        let topic = match channel_topic(&m.channel.metadata) {
+            Ok(Some(t)) => t,
+            Ok(None) => continue,
+            Err(e) => {
+                refused.entry(m.channel.topic.clone()).or_insert(e);
+                continue;
+            }
+        };
+        if m.channel.message_encoding != MESSAGE_ENCODING {
+            refused.entry(m.channel.topic.clone()).or_insert(format!(
+                "message encoding {:?}, not json",
+                m.channel.message_encoding
+            ));
+            continue;
+        }
+        if !wanted.is_empty() && !wanted.contains(&topic) {
+            continue;
+        }
+        messages.push(RecordedMessage {
+            log_time: m.log_time,
+            topic,
+            data: m.data.into_owned(),
+        });
+    }
+    for (channel, why) in refused {
+        warnings.push(format!("not replaying channel {channel}: {why}"));
+    }
+    // stable: equal log times keep the file's order
+    messages.sort_by_key(|m| m.log_time);
+    Ok(Recording { messages, warnings })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -380,15 +532,6 @@ mod tests {
             assert_eq!(channel_topic(&c.metadata), Ok(Some(*t)));
             assert!(c.schema["properties"].is_object(), "{t}");
         }
-        let mut g = OccupancyGrid::new_boxed();
-        g.set_geometry(0.05, -6.4, -6.4);
-        g.cells[5] = 44;
-        let v = message_json(Topic::Grid, &*g as &dyn Any).unwrap();
-        assert_eq!(v["fields"][0]["type"], 2);
-        let mut back = OccupancyGrid::new_boxed();
-        back.decode_from(&v).unwrap();
-        assert!(*back == *g);
-
         let scan = LaserScan {
             angle_min: -1.0,
             angle_increment: 0.01,
@@ -397,8 +540,10 @@ mod tests {
         let v = message_json(Topic::Scan, &scan as &dyn Any).unwrap();
         assert_eq!(v["ranges"].as_array().unwrap().len(), 360);
         assert_eq!(v["frame_id"], "base_link");
+        assert_eq!(v["start_angle"], -1.0);
+        assert_eq!(v["intensities"], serde_json::json!([]));
         assert!(v.get("header").is_none() && v["floe_header"].is_object());
-        assert!(message_json(Topic::Scan, &g as &dyn Any).is_none());
+        assert!(message_json(Topic::Scan, &Goal::default() as &dyn Any).is_none());
 
         let mut meta = channel_spec(Topic::Scan, &ns).metadata;
         meta.insert("floe_type".into(), "floe::LaserScan::v0".into());
@@ -407,9 +552,40 @@ mod tests {
     }
 
     #[test]
-    fn quaternion_is_a_yaw() {
-        let q = yaw_quaternion(core::f64::consts::PI);
-        assert!((q["z"].as_f64().unwrap() - 1.0).abs() < 1e-12);
-        assert!(q["w"].as_f64().unwrap().abs() < 1e-12);
+    fn grid_message_is_a_foxglove_grid() {
+        std::thread::Builder::new()
+            .stack_size(32 << 20)
+            .spawn(|| {
+                let mut g = OccupancyGrid::new_boxed();
+                g.set_geometry(0.05, -6.4, -6.4);
+                g.cells[5] = 44;
+                let v = message_json(Topic::Grid, &*g as &dyn Any).unwrap();
+                assert_eq!(v["fields"][0]["type"], 2);
+                assert_eq!(v["cell_size"]["x"], f64::from(0.05f32));
+                assert!(v.get("cells").is_none() && v.get("header").is_none());
+                assert_eq!(v["data"].as_str().unwrap().len(), 65536 / 3 * 4 + 4);
+                let back = OccupancyGrid::from_json(&v).unwrap();
+                assert!(back == *g);
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    #[test]
+    fn pose_message_carries_a_yaw() {
+        let p = Pose2D {
+            x: 1.0,
+            theta: core::f64::consts::PI,
+            ..Pose2D::default()
+        };
+        let v = message_json(Topic::Odom, &p as &dyn Any).unwrap();
+        assert_eq!(v["frame_id"], "world");
+        assert_eq!(v["pose"]["position"]["x"], 1.0);
+        assert!((v["pose"]["orientation"]["z"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(v["timestamp"], serde_json::json!({"sec": 0, "nsec": 0}));
+        let tf = transform_json(&p);
+        assert_eq!(tf["child_frame_id"], "base_link");
+        assert_eq!(tf["translation"]["x"], 1.0);
     }
 }

@@ -7,7 +7,6 @@
 //! `mcap recover` restores its index); Ctrl-C, SIGTERM or `--duration` close it with the
 //! summary and indexes.
 
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -15,13 +14,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use clap::Parser;
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions};
 use serde_json::{Value, json};
 use shared_types::runtime::Shutdown;
 use shared_types::{Namespace, Pose2D, ServicePath, Topic, monotonic_ns};
 
-use floe_bag::{MESSAGE_ENCODING, SCHEMA_ENCODING, TF_TOPIC, channel_spec, message_json};
+use floe_bag::{RecordingWriter, message_json};
 use floe_topic::tap::{self, Tap, TapError};
 
 #[derive(Parser, Debug)]
@@ -64,8 +61,14 @@ struct Args {
 struct Channel {
     topic: Topic,
     tap: Box<dyn Tap>,
-    id: u16,
     written: u64,
+}
+
+/// Where a message of one poll round goes.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Dest {
+    Topic(Topic),
+    Tf,
 }
 
 fn main() -> ExitCode {
@@ -134,69 +137,26 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let file = File::create(&args.output)
         .map_err(|e| format!("cannot create {}: {e}", args.output.display()))?;
     let me = mcap_err(&args.output);
-    let options = WriteOptions::new()
-        .compression(Some(Compression::Lz4))
-        .profile("")
-        .chunk_size(Some(4 * 1024 * 1024));
-    let mut writer = options
-        .create(BufWriter::with_capacity(1 << 20, file))
-        .map_err(&me)?;
     let unix_now = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64);
-    let mono_now = monotonic_ns();
-    writer
-        .write_metadata(&Metadata {
-            name: "floe".into(),
-            metadata: BTreeMap::from([
-                ("namespace".into(), ns.to_string()),
-                ("clock".into(), "CLOCK_MONOTONIC".into()),
-                (
-                    "unix_time_at_monotonic_zero_ns".into(),
-                    unix_now.saturating_sub(mono_now).to_string(),
-                ),
-                (
-                    "recorder".into(),
-                    format!("floe-record {}", env!("CARGO_PKG_VERSION")),
-                ),
-            ]),
-        })
-        .map_err(&me)?;
-
-    let mut channels = Vec::new();
-    for (topic, t) in taps {
-        let spec = channel_spec(topic, &ns);
-        let schema = serde_json::to_vec(&spec.schema).map_err(|e| e.to_string())?;
-        let sid = writer
-            .add_schema(&spec.schema_name, SCHEMA_ENCODING, &schema)
-            .map_err(&me)?;
-        let id = writer
-            .add_channel(sid, &spec.mcap_topic, MESSAGE_ENCODING, &spec.metadata)
-            .map_err(&me)?;
-        channels.push(Channel {
+    let recorded: Vec<Topic> = taps.iter().map(|(t, _)| *t).collect();
+    let mut writer = RecordingWriter::create(
+        BufWriter::with_capacity(1 << 20, file),
+        &ns,
+        &recorded,
+        unix_now.saturating_sub(monotonic_ns()),
+    )
+    .map_err(&me)?;
+    let mut channels: Vec<Channel> = taps
+        .into_iter()
+        .map(|(topic, tap)| Channel {
             topic,
-            tap: t,
-            id,
+            tap,
             written: 0,
-        });
-    }
-    let tf = if topics.contains(&Topic::PoseEstimate) {
-        let schema = floe_bag::foxglove_json_schema("foxglove.FrameTransform");
-        let sid = writer
-            .add_schema(
-                "foxglove.FrameTransform",
-                SCHEMA_ENCODING,
-                &serde_json::to_vec(&schema).map_err(|e| e.to_string())?,
-            )
-            .map_err(&me)?;
-        Some(
-            writer
-                .add_channel(sid, TF_TOPIC, MESSAGE_ENCODING, &BTreeMap::new())
-                .map_err(&me)?,
-        )
-    } else {
-        None
-    };
+        })
+        .collect();
+    let tf = writer.has_tf();
     eprintln!(
         "floe record: recording {} topics of namespace {ns} to {} (Ctrl-C to stop)",
         channels.len(),
@@ -207,13 +167,12 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let end = args.duration.map(|d| start + Duration::from_secs_f64(d));
     let poll = Duration::from_secs_f64(args.poll_ms * 1e-3);
     let mut last_flush = Instant::now();
-    let mut batch: Vec<(u64, u16, u32, u64, Vec<u8>)> = Vec::new();
+    let mut batch: Vec<(u64, Dest, u32, u64, Vec<u8>)> = Vec::new();
     let mut tf_written = 0u64;
     let mut failure: Option<String> = None;
     loop {
         for c in channels.iter_mut() {
             let topic = c.topic;
-            let id = c.id;
             let r = c.tap.drain(&mut |s| {
                 let now = monotonic_ns();
                 let h = s.header();
@@ -222,13 +181,13 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
                     return;
                 };
                 let bytes = serde_json::to_vec(&v).unwrap_or_default();
-                batch.push((h.stamp_ns, id, h.seq as u32, now, bytes));
-                if let (Some(tf), Some(p)) = (tf, sample.downcast_ref::<Pose2D>())
+                batch.push((h.stamp_ns, Dest::Topic(topic), h.seq as u32, now, bytes));
+                if let (true, Some(p)) = (tf, sample.downcast_ref::<Pose2D>())
                     && topic == Topic::PoseEstimate
                 {
                     let bytes =
                         serde_json::to_vec(&floe_bag::transform_json(p)).unwrap_or_default();
-                    batch.push((h.stamp_ns, tf, h.seq as u32, now, bytes));
+                    batch.push((h.stamp_ns, Dest::Tf, h.seq as u32, now, bytes));
                 }
             });
             match r {
@@ -241,19 +200,14 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         }
         // one poll round in stamp order (each topic is in order already)
         batch.sort_by_key(|m| (m.0, m.1));
-        for (log_time, channel_id, sequence, publish_time, data) in batch.drain(..) {
-            if Some(channel_id) == tf {
-                tf_written += 1;
-            }
-            if let Err(e) = writer.write_to_known_channel(
-                &MessageHeader {
-                    channel_id,
-                    sequence,
-                    log_time,
-                    publish_time,
-                },
-                &data,
-            ) {
+        for (log_time, dest, sequence, publish_time, data) in batch.drain(..) {
+            let written = match dest {
+                Dest::Topic(topic) => writer.write(topic, sequence, log_time, publish_time, &data),
+                Dest::Tf => writer
+                    .write_tf(sequence, log_time, publish_time, &data)
+                    .map(|_| tf_written += 1),
+            };
+            if let Err(e) = written {
                 failure = Some(me(e));
                 break;
             }

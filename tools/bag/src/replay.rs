@@ -13,11 +13,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use mcap::read::Options;
 use serde_json::{Value, json};
 use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Namespace, Publisher, ServicePath, Topic, monotonic_ns};
 
+use floe_bag::{Recording, read_recording};
 use floe_topic::codec::{self, Codec, CodecVisitor};
 
 #[derive(Parser, Debug)]
@@ -53,16 +53,16 @@ struct Args {
 
 /// A publisher of one topic that takes JSON messages.
 trait JsonPublisher {
-    fn publish(&self, v: &Value, restamp: &dyn Fn(u64) -> u64) -> Result<(), String>;
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), String>;
 }
 
 struct Typed<T: Codec>(Publisher<T>);
 
 impl<T: Codec> JsonPublisher for Typed<T> {
-    fn publish(&self, v: &Value, restamp: &dyn Fn(u64) -> u64) -> Result<(), String> {
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), String> {
         let mut s = self.0.loan().map_err(|e| e.to_string())?.zeroed();
-        // decoded in place into the loan; an undecodable message is dropped unsent
-        s.decode_from(v).map_err(|e| e.to_string())?;
+        // decoded, then written into the loan; an undecodable message is dropped unsent
+        *s = T::from_json_slice(json).map_err(|e| e.to_string())?;
         let h = s.header_mut();
         h.stamp_ns = restamp(h.stamp_ns);
         h.origin_stamp_ns = restamp(h.origin_stamp_ns);
@@ -91,68 +91,11 @@ fn main() -> ExitCode {
     shared_types::runtime::tool_main("floe replay", |shutdown| run(&args, shutdown))
 }
 
-struct Msg {
-    log_time: u64,
-    topic: Topic,
-    data: Vec<u8>,
-}
-
 /// Reads every replayable message of the file, sorted by log time.
-fn read(args: &Args, wanted: &[Topic]) -> Result<(Vec<Msg>, Vec<String>), String> {
+fn read(args: &Args, wanted: &[Topic]) -> Result<Recording, String> {
     let path = &args.file;
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(format!(
-            "{} is not an MCAP file (it does not start with the MCAP magic)",
-            path.display()
-        ));
-    }
-    let mut warnings = Vec::new();
-    let stream = mcap::MessageStream::new_with_options(&bytes, Options::IgnoreEndMagic.into())
-        .map_err(|e| format!("{} is not a readable MCAP file: {e}", path.display()))?;
-    let mut msgs = Vec::new();
-    let mut refused: BTreeMap<String, String> = BTreeMap::new();
-    for (read_count, m) in stream.enumerate() {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                warnings.push(format!(
-                    "{} is damaged or cut short after {read_count} messages ({e}); replaying those",
-                    path.display()
-                ));
-                break;
-            }
-        };
-        let topic = match floe_bag::channel_topic(&m.channel.metadata) {
-            Ok(Some(t)) => t,
-            Ok(None) => continue,
-            Err(e) => {
-                refused.entry(m.channel.topic.clone()).or_insert(e);
-                continue;
-            }
-        };
-        if m.channel.message_encoding != floe_bag::MESSAGE_ENCODING {
-            refused.entry(m.channel.topic.clone()).or_insert(format!(
-                "message encoding {:?}, not json",
-                m.channel.message_encoding
-            ));
-            continue;
-        }
-        if !wanted.is_empty() && !wanted.contains(&topic) {
-            continue;
-        }
-        msgs.push(Msg {
-            log_time: m.log_time,
-            topic,
-            data: m.data.into_owned(),
-        });
-    }
-    for (channel, why) in refused {
-        warnings.push(format!("not replaying channel {channel}: {why}"));
-    }
-    // stable: equal log times keep the file's order
-    msgs.sort_by_key(|m| m.log_time);
-    Ok((msgs, warnings))
+    read_recording(&bytes, wanted).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
@@ -173,7 +116,10 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         .iter()
         .map(|t| t.parse::<Topic>().map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
-    let (msgs, warnings) = read(args, &wanted)?;
+    let Recording {
+        messages: msgs,
+        warnings,
+    } = read(args, &wanted)?;
     for w in &warnings {
         eprintln!("floe replay: warning: {w}");
     }
@@ -231,9 +177,7 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             interrupted = true;
             break;
         }
-        let result = serde_json::from_slice::<Value>(&m.data)
-            .map_err(|e| format!("not JSON: {e}"))
-            .and_then(|v| publishers[&m.topic].publish(&v, restamp));
+        let result = publishers[&m.topic].publish(&m.data, restamp);
         match result {
             Ok(()) => *sent.entry(m.topic).or_default() += 1,
             Err(e) => {

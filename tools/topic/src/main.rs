@@ -11,6 +11,7 @@ use shared_types::iceoryx2::service::static_config::messaging_pattern::Messaging
 use shared_types::runtime::Shutdown;
 use shared_types::{FloeNode, Ipc, Namespace, ServiceInfo, ServicePath, Topic, monotonic_ns, qos};
 
+use base64::Engine as _;
 use floe_topic::render::{field_names, hexdump, human, pick};
 use floe_topic::stats::{Arrivals, Values, human_bytes};
 use floe_topic::tap::{self, RawTap, SampleView, Tap, TapError};
@@ -608,7 +609,7 @@ fn echo(
                         "type": type_name,
                         "size": bytes.len(),
                         "header": floe_topic::codec::header_json(&s.header()),
-                        "bytes": floe_topic::codec::base64_encode(bytes),
+                        "bytes": base64::engine::general_purpose::STANDARD.encode(bytes),
                     })
                     .to_string(),
                 )

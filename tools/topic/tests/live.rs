@@ -4,6 +4,7 @@
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use base64::Engine as _;
 use floe_tests::{Processes, unique_ns};
 use serde_json::Value;
 use shared_types::iceoryx2::prelude::*;
@@ -336,7 +337,9 @@ fn an_unknown_type_version_is_named_and_shown_raw() {
     for l in &lines {
         assert_eq!(l["type"], "floe::LaserScan::v99");
         assert_eq!(l["size"], 40);
-        let bytes = floe_topic::codec::base64_decode(l["bytes"].as_str().unwrap()).unwrap();
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(l["bytes"].as_str().unwrap())
+            .unwrap();
         assert_eq!(bytes.len(), 40);
         assert_eq!(&bytes[24..], &[0xab; 16], "{l}");
         assert_eq!(
