@@ -212,7 +212,7 @@ impl fmt::Debug for Namespace {
 /// [`Topic::is_control_input()`].
 ///
 /// QoS columns: `qos(subscriber buffer, history, publishers, the stack's own subscribers)`;
-/// [`TAPS`](crate::TAPS) subscriber slots are added for inspectors (see [`crate::qos`] for the
+/// [`TAPS`](crate::TAPS) subscriber slots are added for inspectors (see [`mod@crate::qos`] for the
 /// rules, the comment of each row for the reason).
 macro_rules! topic_table {
     ($(
@@ -248,7 +248,7 @@ macro_rules! topic_table {
                 }
             }
 
-            /// The QoS of the topic's services (see [`crate::qos`]).
+            /// The QoS of the topic's services (see [`mod@crate::qos`]).
             pub const fn qos(self) -> Qos {
                 match self {
                     $(Topic::$variant => Qos::new($buffer, $history, $publishers, $consumers),)*

@@ -5,7 +5,7 @@
 //!   as NaN, except in a scan's `ranges`, where it is the no-return `+inf`
 //!   ([`NO_RETURN`](crate::NO_RETURN)), the only non-finite value a healthy scan holds.
 //! - `f32` values are written as their shortest round-trip decimal (`0.1`, not
-//!   `0.10000000149011612`, also through a [`serde_json::Value`]) and read back bit for bit.
+//!   `0.10000000149011612`, also through a `serde_json::Value`) and read back bit for bit.
 //! - Fixed arrays of any length (serde's own stop at 32): the 360 ranges, the 65,536 grid
 //!   cells. The grid's cells read as an array of log-odds or as the base64 string of one
 //!   byte per cell (what Foxglove's `foxglove.Grid` calls `data`).
