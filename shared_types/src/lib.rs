@@ -9,7 +9,7 @@
 //!   version is refused with [`OpenError::IncompatibleType`]. Their `Default` is all zero.
 //! - [`Topic`]s live in a [`Namespace`] as the iceoryx2 service `floe/<ns>/<topic>`.
 //! - [`qos()`] is the single table of buffer sizes and port limits.
-//! - With the feature `serde`, every sample has a JSON form (derived `serde` and JSON
+//! - With the feature `wire`, every sample has a JSON form (derived `serde` and JSON
 //!   Schemas, see the `wire` module), for the tools; the on-robot processes do without.
 //! - [`FloeNode`] opens [`Publisher`]s, [`Subscriber`]s and [`Listener`]s.
 //!

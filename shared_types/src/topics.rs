@@ -348,7 +348,7 @@ pub trait TopicVisitor {
     fn visit<T: TopicSample>(self, topic: Topic) -> Self::Output;
 }
 
-/// A sample type with its JSON form (feature `serde`): `serde` derives and a derived JSON
+/// A sample type with its JSON form (feature `wire`): `serde` derives and a derived JSON
 /// Schema (see [`crate::wire`]). Every sample type of the topic table is one.
 #[cfg(feature = "wire")]
 pub trait WireSample:
@@ -363,7 +363,7 @@ impl<T> WireSample for T where
 }
 
 /// Generic code run for the sample type of a topic chosen at run time, with its JSON form;
-/// see [`Topic::visit_wire()`] (feature `serde`).
+/// see [`Topic::visit_wire()`] (feature `wire`).
 #[cfg(feature = "wire")]
 pub trait WireVisitor {
     /// What the visit returns.

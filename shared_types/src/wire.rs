@@ -1,4 +1,4 @@
-//! The JSON form of the samples (feature `serde`): the field-level `serde` helpers the sample
+//! The JSON form of the samples (feature `wire`): the field-level `serde` helpers the sample
 //! types' derives use, where JSON needs more than the default.
 //!
 //! - Floats: JSON has no infinity or NaN, so a non-finite value is `null`. `null` reads back

@@ -2,7 +2,7 @@
 //! `floe record` writes into MCAP files (plus Foxglove's fields, see `floe-bag`) and what
 //! `floe replay` reads back.
 //!
-//! The form is derived: the sample types' `serde` derives and JSON Schemas (feature `serde`
+//! The form is derived: the sample types' `serde` derives and JSON Schemas (feature `wire`
 //! of `shared_types`, helpers in [`shared_types::wire`]). [`Codec`] is implemented for every
 //! sample type; [`visit`] picks the type of a topic chosen at run time, from the topic table.
 //!
