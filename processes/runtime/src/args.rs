@@ -50,7 +50,7 @@ impl ProcessArgs {
     /// `--ns` if given, else `$FLOE_NS`, else `default`.
     pub fn namespace(&self) -> Result<Namespace, NamespaceError> {
         match &self.ns {
-            Some(ns) => Ok(ns.clone()),
+            Some(ns) => Ok(*ns),
             None => Namespace::from_arg_or_env(None),
         }
     }

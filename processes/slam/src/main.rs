@@ -82,7 +82,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             pose_out.publish(&out.pose_estimate)?;
             occ_out.publish(&out.occupancy)?;
             slam.finish();
-            if steps % args.grid_every == 0 {
+            if steps.is_multiple_of(args.grid_every) {
                 grid_out.publish_with(|g| slam.write_grid(g))?;
             }
         }

@@ -647,7 +647,7 @@ fn leftover_services(ns: &str) -> Vec<String> {
         return Vec::new();
     };
     let node = match FloeNode::builder("floe-stack-check")
-        .namespace(ns.clone())
+        .namespace(ns)
         .create()
     {
         Ok(node) => node,
