@@ -62,11 +62,6 @@ impl Env {
         }
     }
 
-    pub fn with_reward(mut self, reward: RewardParams) -> Self {
-        self.reward = reward;
-        self
-    }
-
     /// Starts the episode with `seed` and returns its first observation.
     pub fn reset(&mut self, seed: u64) -> [f32; OBS_LEN] {
         self.world.reset(seed);

@@ -17,8 +17,9 @@
 
 use std::f32::consts::{PI, TAU};
 
-/// Beams per scan.
-pub const SCAN_BEAMS: usize = 360;
+/// Beams per scan: the sample contract's (`shared_types::SCAN_BEAMS`, the length of a
+/// `LaserScan`'s ranges), so the simulated LIDAR and the wire format cannot disagree.
+pub use shared_types::SCAN_BEAMS;
 /// Angle of beam 0 in the robot frame, radians.
 pub const ANGLE_MIN: f32 = -PI;
 /// Angle between consecutive beams, radians.

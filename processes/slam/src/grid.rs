@@ -264,11 +264,6 @@ impl ScrollingGrid {
             .and_then(|(ix, iy)| self.cell(ix, iy))
     }
 
-    /// Occupancy probability of the cell containing `(x, y)` (0.5 unknown), `None` outside.
-    pub fn probability_at(&self, x: f64, y: f64) -> Option<f32> {
-        self.log_odds_at(x, y).map(probability)
-    }
-
     /// Forgets everything and centres on `(x, y)`.
     pub fn reset(&mut self, x: f32, y: f32) {
         self.pending = 0;

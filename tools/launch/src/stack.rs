@@ -646,10 +646,7 @@ fn leftover_services(ns: &str) -> Vec<String> {
     let Ok(ns) = Namespace::new(ns) else {
         return Vec::new();
     };
-    let node = match FloeNode::builder("floe-stack-check")
-        .namespace(ns)
-        .create()
-    {
+    let node = match FloeNode::builder("floe-stack-check").namespace(ns).create() {
         Ok(node) => node,
         Err(e) => return vec![format!("(cannot list the services: {e})")],
     };
