@@ -46,10 +46,7 @@ pub struct WheelTicks {
     /// The control period, seconds (the drive's limiter steps by exactly this in lockstep).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub dt_s: f32,
@@ -75,20 +72,14 @@ pub struct WheelCommand {
     /// Left wheel angular velocity, rad/s (positive drives forward).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub left_rad_s: f32,
     /// Right wheel angular velocity, rad/s (positive drives forward).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub right_rad_s: f32,

@@ -103,70 +103,49 @@ pub struct EpisodeStatus {
     /// Simulated time so far, seconds.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub sim_time_s: f64,
     /// Distance driven so far, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub path_length_m: f64,
     /// Straight-line distance to the goal, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub distance_to_goal_m: f64,
     /// Smallest clearance between the robot's footprint and any obstacle so far, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub min_clearance_m: f64,
     /// Median scan-to-wheel-command latency so far, microseconds.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub e2e_p50_us: f64,
     /// 99th percentile scan-to-wheel-command latency so far, microseconds.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub e2e_p99_us: f64,
     /// Largest scan-to-wheel-command latency so far, microseconds.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub e2e_max_us: f64,

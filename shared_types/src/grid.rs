@@ -54,10 +54,7 @@ pub struct OccupancyGrid {
     /// Edge length of a cell, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub resolution_m: f32,
@@ -67,20 +64,14 @@ pub struct OccupancyGrid {
     /// World x of the lower-left corner of cell (0, 0), metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub origin_x: f64,
     /// World y of the lower-left corner of cell (0, 0), metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub origin_y: f64,

@@ -38,20 +38,14 @@ pub struct TrajectoryOccupancy {
     /// Occupancy of the "Priority" voxels (close to the trajectory) per action.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::floats::serialize",
-            deserialize_with = "crate::wire::floats::deserialize"
-        ),
+        serde(with = "crate::wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub priority: [f32; ACTIONS],
     /// Occupancy of the "Support" voxels (farther from the trajectory) per action.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::floats::serialize",
-            deserialize_with = "crate::wire::floats::deserialize"
-        ),
+        serde(with = "crate::wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub support: [f32; ACTIONS],
@@ -79,30 +73,21 @@ pub struct Action {
     /// Commanded forward velocity, m/s.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub v: f32,
     /// Commanded angular velocity, rad/s, counter-clockwise positive.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub omega: f32,
     /// The network's (or table's) Q-value per action.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::floats::serialize",
-            deserialize_with = "crate::wire::floats::deserialize"
-        ),
+        serde(with = "crate::wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub q_values: [f32; ACTIONS],

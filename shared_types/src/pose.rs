@@ -34,50 +34,35 @@ pub struct Pose2D {
     /// Position x, metres (world frame).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub x: f64,
     /// Position y, metres (world frame).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub y: f64,
     /// Heading, radians, counter-clockwise from the world x axis.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub theta: f64,
     /// Forward velocity, m/s.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub v: f64,
     /// Angular velocity, rad/s, counter-clockwise positive.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub omega: f64,
@@ -107,20 +92,14 @@ pub struct Goal {
     /// Target x, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub x: f64,
     /// Target y, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f64>")
     )]
     pub y: f64,

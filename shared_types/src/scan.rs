@@ -49,50 +49,35 @@ pub struct LaserScan {
     /// Angle of beam 0 in the robot frame, radians (CCW positive, 0 = forward).
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub angle_min: f32,
     /// Angle between two consecutive beams, radians.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub angle_increment: f32,
     /// Shortest range the sensor can measure, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub range_min: f32,
     /// Longest range the sensor can measure, metres.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::float::serialize",
-            deserialize_with = "crate::wire::float::deserialize"
-        ),
+        serde(with = "crate::wire::float"),
         schemars(with = "Option<f32>")
     )]
     pub range_max: f32,
     /// Measured ranges in metres; [`NO_RETURN`] (`f32::INFINITY`) where no echo came back.
     #[cfg_attr(
         feature = "wire",
-        serde(
-            serialize_with = "crate::wire::ranges::serialize",
-            deserialize_with = "crate::wire::ranges::deserialize"
-        ),
+        serde(with = "crate::wire::ranges"),
         schemars(schema_with = "crate::wire::ranges::schema::<SCAN_BEAMS>")
     )]
     pub ranges: [f32; SCAN_BEAMS],

@@ -26,7 +26,6 @@ pub mod catalog;
 pub mod collision;
 pub mod env;
 pub mod episode;
-pub mod file_error;
 pub mod geometry;
 pub mod kinematics;
 pub mod lidar;

@@ -94,7 +94,7 @@ pub struct Scenario {
 pub const BOUNDARY_WALL_THICKNESS: f32 = 0.2;
 
 /// What went wrong with a scenario, and where (file, line, column, field).
-pub type ScenarioError = crate::file_error::FileError;
+pub type ScenarioError = floe_runtime::FileError;
 
 // ---- the file format -------------------------------------------------------------------
 

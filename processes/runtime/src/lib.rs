@@ -21,12 +21,14 @@
 
 mod args;
 mod clock;
+mod file_error;
 mod main_fn;
 mod shutdown;
 mod stamp;
 
 pub use args::{ProcessArgs, at_least_one, positive_f32, positive_f64, unit_interval_f32};
 pub use clock::{ClockMode, UnknownClockMode};
+pub use file_error::{FileError, line_col};
 pub use main_fn::{process_main, tool_main};
 pub use shutdown::Shutdown;
 pub use stamp::{now_utc_rfc3339, utc_rfc3339};

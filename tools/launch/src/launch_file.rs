@@ -40,9 +40,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use floe_runtime::FileError;
 use serde::Deserialize;
 use shared_types::Topic;
-use sim::file_error::FileError;
 use toml::Spanned;
 
 /// When a process is restarted.

@@ -1,8 +1,9 @@
 //! One error type for every file floe reads (scenarios, launch files): it names the file,
-//! the line and column, and the field at fault, on one line.
+//! the line and column, and the field at fault, on one line. It lives here, beside the
+//! other pieces every floe program shares, so that no reader borrows another's.
 //!
 //! ```
-//! use sim::file_error::FileError;
+//! use floe_runtime::FileError;
 //! let text = "a = 1\nb = \"x\"\n";
 //! let e = FileError::at_span("f.toml", text, 10..13, Some("b".into()), "must be a number".into());
 //! assert_eq!(e.to_string(), "f.toml:2:5: field `b`: must be a number");
