@@ -1,5 +1,6 @@
 //! Discovery: which floe services exist in a domain ([`FloeNode::list_services`],
-//! [`ServiceInfo`]) and how many ports they have ([`FloeNode::port_counts`], [`PortCounts`]).
+//! [`ServiceInfo`]), how many ports they have ([`FloeNode::port_counts`], [`PortCounts`]) and
+//! which nodes have one open ([`FloeNode::service_nodes`], [`ServiceNode`]).
 //!
 //! For the inspector (`floe topic list`), the supervisor's readiness checks and tests that
 //! check nothing is left behind. None of it is meant for a per-tick loop: listing reads every
@@ -22,9 +23,10 @@
 //! # }
 //! ```
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
-use iceoryx2::service::ServiceListError;
 use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
+use iceoryx2::service::{ServiceDetailsError, ServiceListError};
 
 use super::{FloeNode, Ipc, iox};
 use crate::topics::{Namespace, ServicePath, Topic, TopicSample, TopicVisitor};
@@ -36,6 +38,30 @@ pub enum DiscoveryError {
     /// The iceoryx2 services could not be listed.
     #[error("cannot list the iceoryx2 services: {0}")]
     ListServices(ServiceListError),
+    /// The details (the nodes) of one iceoryx2 service could not be read.
+    #[error("cannot read the details of service {service}: {source}")]
+    ServiceDetails {
+        /// The service, `floe/<ns>/<topic>`.
+        service: ServicePath,
+        /// What iceoryx2 reported.
+        source: ServiceDetailsError,
+    },
+}
+
+/// One node (process) that has a service open, found by [`FloeNode::service_nodes()`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ServiceNode {
+    /// A live node with readable details.
+    Alive {
+        /// The node's name.
+        name: String,
+        /// The process id of its process.
+        pid: i32,
+    },
+    /// A live node whose details (name, process) could not be read.
+    Unreadable,
+    /// A node whose process died without cleaning up.
+    Dead,
 }
 
 /// Live port counts of a service.
@@ -130,6 +156,48 @@ impl FloeNode {
             node: self,
             path: self.path(topic),
         })
+    }
+}
+
+impl FloeNode {
+    /// The nodes that have the publish-subscribe service `path` open, this node excluded, in
+    /// the order iceoryx2 lists them; empty while the service does not exist.
+    pub fn service_nodes(&self, path: ServicePath) -> Result<Vec<ServiceNode>, DiscoveryError> {
+        let name = FloeNode::service_name(path);
+        let details =
+            iox(|| Ipc::details(&name, self.config(), MessagingPattern::PublishSubscribe))
+                .map_err(|source| DiscoveryError::ServiceDetails {
+                    service: path,
+                    source,
+                })?;
+        let Some(details) = details else {
+            return Ok(Vec::new());
+        };
+        if !matches!(
+            details.static_details.messaging_pattern(),
+            StaticPattern::PublishSubscribe(_)
+        ) {
+            return Ok(Vec::new());
+        }
+        let own = *self.node.id();
+        Ok(details
+            .dynamic_details
+            .map(|d| d.nodes)
+            .unwrap_or_default()
+            .iter()
+            .filter_map(|n| match n {
+                NodeState::Alive(v) if *v.id() != own => {
+                    Some(v.details().as_ref().map_or(ServiceNode::Unreadable, |d| {
+                        ServiceNode::Alive {
+                            name: d.name().as_str().to_owned(),
+                            pid: d.process_id().value(),
+                        }
+                    }))
+                }
+                NodeState::Dead(_) => Some(ServiceNode::Dead),
+                _ => None,
+            })
+            .collect())
     }
 }
 

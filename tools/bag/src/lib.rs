@@ -273,12 +273,6 @@ pub fn transform_json(p: &Pose2D) -> Value {
     })
 }
 
-/// The header of a recorded message (`header`, or `floe_header` on Foxglove-schema
-/// channels), if it has one.
-pub fn message_header(v: &Value) -> Option<Header> {
-    codec::decode_header(v).ok()
-}
-
 /// The floe topic of a recorded channel, from its metadata: `Ok(None)` for a channel floe
 /// did not record from a topic (`/tf`), `Err` for a floe channel this build cannot replay
 /// (unknown topic, another type version).

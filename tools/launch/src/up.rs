@@ -8,17 +8,21 @@
 //! assert!(sets.contains(&("speed".to_string(), "4".to_string())));
 //! ```
 
-use std::path::Path;
+use std::io::IsTerminal;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use floe_runtime::ClockMode;
+use floe_runtime::{ClockMode, Shutdown};
+use floe_sim::summary::SummaryError;
 use floe_sim::{EpisodeSummary, LatencySummary};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
-use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, Pose2D, Topic};
+use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, NamespaceError, Pose2D, Topic};
 use sim::episode::Outcome;
+use sim::file_error::FileError;
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
 
@@ -284,4 +288,200 @@ pub fn temp_trajectory_file() -> std::io::Result<tempfile::NamedTempFile> {
         .prefix("floe-up-")
         .suffix("-trajectory.csv")
         .tempfile()
+}
+
+/// How `floe up` shows its run (its output flags).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct UpDisplay {
+    /// No live status line and no process output: just the summary.
+    pub headless: bool,
+    /// The summary as JSON on stdout.
+    pub json: bool,
+    /// Where to write the trajectory picture (default: [`default_picture`]).
+    pub picture: Option<PathBuf>,
+}
+
+/// Why `floe up` failed, each variant worded as it prints after `floe up: error: `.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum UpError {
+    /// The scenario could not be loaded.
+    #[error("{0}")]
+    Scenario(FileError),
+    /// `--speed` not positive.
+    #[error("--speed must be positive, got {0}")]
+    Speed(f64),
+    /// The temporary trajectory file could not be created.
+    #[error("cannot create a temporary trajectory file: {0}")]
+    TrajectoryFile(std::io::Error),
+    /// The embedded launch file did not take the settings.
+    #[error("{0}")]
+    LaunchFile(FileError),
+    /// The namespace is not valid.
+    #[error("{0}")]
+    Namespace(#[from] NamespaceError),
+    /// The simulator's episode line could not be read.
+    #[error("{0}")]
+    Episode(#[from] SummaryError),
+    /// The simulator ended without an episode line.
+    #[error("the simulator reported no episode ({reason})")]
+    NoEpisode {
+        /// Why the stack stopped.
+        reason: String,
+        /// The supervisor's exit code.
+        exit_code: i32,
+    },
+}
+
+impl UpError {
+    /// The process's exit code for this failure: the supervisor's when the stack ran
+    /// without an episode, else 1.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            UpError::NoEpisode { exit_code, .. } => (*exit_code).clamp(1, 255) as u8,
+            _ => 1,
+        }
+    }
+}
+
+/// Checks `--speed`.
+pub fn check_speed(speed: f64) -> Result<(), UpError> {
+    if speed.is_finite() && speed > 0.0 {
+        Ok(())
+    } else {
+        Err(UpError::Speed(speed))
+    }
+}
+
+/// The default picture file: `floe-up-SCENARIO-SEED.png`, the scenario name made a file
+/// name.
+pub fn default_picture(scenario: &Scenario, seed: u64) -> PathBuf {
+    PathBuf::from(format!(
+        "floe-up-{}-{}.png",
+        scenario.name.replace([':', '/'], "-"),
+        seed
+    ))
+}
+
+/// Writes `s` and a newline to stdout; a closed stdout (`floe up | head`) is no error.
+fn say(s: &str) {
+    let _ = writeln!(std::io::stdout().lock(), "{s}");
+}
+
+/// Runs `floe up`: the embedded launch file on `opts`, the status line, the summary table on
+/// stderr, the trajectory picture and the summary. Returns the exit code (the supervisor's).
+pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result<u8, UpError> {
+    let scenario = Scenario::load(&opts.scenario).map_err(UpError::Scenario)?;
+    check_speed(opts.speed)?;
+    let csv_file = temp_trajectory_file().map_err(UpError::TrajectoryFile)?;
+    let csv = csv_file.path().to_path_buf();
+    let plan = crate::launch_file::parse(
+        "floe up (embedded launch file)",
+        crate::DEFAULT_LAUNCH,
+        &launch_sets(opts, &csv),
+    )
+    .map_err(UpError::LaunchFile)?;
+    let ns = Namespace::new(&plan.namespace)?;
+    let tty = std::io::stderr().is_terminal();
+    let status = (!display.headless).then(|| StatusLine::start(ns, tty));
+    let sup = crate::supervisor::Options {
+        color: tty,
+        quiet: display.headless,
+        stderr_only: true,
+    };
+    let mut sim_line = None;
+    let report = crate::supervisor::run(&plan, &sup, shutdown, &mut |spec, stream, line| {
+        if spec.name == "sim"
+            && stream == crate::supervisor::Stream::Stdout
+            && !line.trim().is_empty()
+        {
+            sim_line = Some(EpisodeSummary::from_json_line(line));
+        }
+    });
+    if let Some(s) = status {
+        s.stop();
+    }
+    let line = match sim_line {
+        Some(Ok(line)) => line,
+        Some(Err(e)) => {
+            eprintln!("{}", report.table());
+            return Err(e.into());
+        }
+        None => {
+            eprintln!("{}", report.table());
+            return Err(UpError::NoEpisode {
+                reason: report.reason(),
+                exit_code: report.exit_code(),
+            });
+        }
+    };
+    let picture = display
+        .picture
+        .clone()
+        .unwrap_or_else(|| default_picture(&scenario, opts.seed));
+    let trajectory = read_trajectory(&csv).unwrap_or_else(|e| {
+        eprintln!("floe up: warning: {e}");
+        Vec::new()
+    });
+    drop(csv_file);
+    let drawn = match draw(&scenario, &trajectory, &picture) {
+        Ok(()) => Some(picture.as_path()),
+        Err(e) => {
+            eprintln!("floe up: warning: no picture: {e}");
+            None
+        }
+    };
+    let summary = summarize(&line, &scenario, &opts.policy, drawn);
+    if !display.headless {
+        eprintln!("{}", report.table());
+    }
+    if display.json {
+        say(&serde_json::to_string(&summary).unwrap_or_default());
+    } else {
+        say(&render(&summary));
+    }
+    Ok(report.exit_code().clamp(0, 255) as u8)
+}
+
+#[cfg(test)]
+mod run_tests {
+    use super::*;
+
+    #[test]
+    fn speed_must_be_positive() {
+        assert!(check_speed(8.0).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(matches!(check_speed(bad), Err(UpError::Speed(_))));
+        }
+        assert_eq!(
+            UpError::Speed(0.0).to_string(),
+            "--speed must be positive, got 0"
+        );
+    }
+
+    #[test]
+    fn exit_codes() {
+        assert_eq!(UpError::Speed(0.0).exit_code(), 1);
+        let e = |exit_code| UpError::NoEpisode {
+            reason: "x".into(),
+            exit_code,
+        };
+        assert_eq!(
+            (e(0).exit_code(), e(7).exit_code(), e(300).exit_code()),
+            (1, 7, 255)
+        );
+        assert_eq!(e(7).to_string(), "the simulator reported no episode (x)");
+    }
+
+    #[test]
+    fn the_default_picture_names_scenario_and_seed() {
+        let s = Scenario::load("paper-case1").unwrap();
+        assert_eq!(
+            default_picture(&s, 3),
+            PathBuf::from("floe-up-paper-case1-3.png")
+        );
+        let r = Scenario::load("random:5").unwrap();
+        let p = default_picture(&r, 0);
+        assert!(!p.to_string_lossy().contains(':'), "{p:?}");
+    }
 }

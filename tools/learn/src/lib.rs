@@ -10,6 +10,7 @@
 //! - [`run`]: the loop's pieces: the episode statistics, the progress bar, the learning
 //!   curve (CSV and PNG), validation and the policy file.
 //! - [`shaping`]: the geodesic progress reward the learners are paid.
+//! - [`train_cli`] and [`training`]: `floe train`, its command line and the run.
 //! - [`eval`]: `floe eval`: policies x scenarios x seeds, in-process or through the four
 //!   real processes, the report and the trajectory pictures.
 //!
@@ -24,7 +25,9 @@ pub mod ql;
 pub mod replay;
 pub mod run;
 pub mod shaping;
+pub mod train_cli;
 pub mod trainer;
+pub mod training;
 
 pub use sim::rng::{SplitMix64, below, unit};
 

@@ -12,6 +12,9 @@
 //!   actions the safety shield masked dashed;
 //! - the goal, a red disc.
 //!
+//! The tool itself is [`run::run`]: its command line is [`cli`], its taps [`feed`], its
+//! errors [`error`].
+//!
 //! ```
 //! use floe_map::{Snapshot, picture, text};
 //! use shared_types::{OccupancyGrid, Pose2D};
@@ -26,6 +29,11 @@
 //! let t = text(&snap, 64, false);
 //! assert!(t.contains('#') && t.contains('>'));
 //! ```
+
+pub mod cli;
+pub mod error;
+pub mod feed;
+pub mod run;
 
 use shared_types::{ACTIONS, Action, Goal, OccupancyGrid, Pose2D, TrajectoryOccupancy};
 use sim::geometry::{Pose2, Rect, Vec2};

@@ -1,16 +1,29 @@
 //! # floe-topic: the inspector
 //!
 //! `floe topic list / info / echo / hz / delay / bw` tap live floe topics without disturbing
-//! the stack (see [`tap`]). The library part is shared with `floe record`, `floe replay`
-//! and `floe map`:
+//! the stack (see [`tap`]). The binary only parses its command line ([`cli`]) and calls
+//! the commands:
+//!
+//! - [`list`], [`info`], [`echo`] and [`report`] (hz, delay, bw), which fail with an
+//!   [`error::CommandError`],
+//! - [`follow`]: opening a tap from the command line and polling it.
+//!
+//! The rest is shared with `floe record`, `floe replay` and `floe map`:
 //!
 //! - [`codec`]: the JSON form of every sample type (echo, MCAP messages, replay),
 //! - [`tap`]: typed and raw taps on topics chosen at run time,
 //! - [`stats`]: windowed rate, period, delay and bandwidth statistics,
 //! - [`render`]: human-readable output.
 
+pub mod cli;
 pub mod codec;
+pub mod echo;
+pub mod error;
+pub mod follow;
+pub mod info;
+pub mod list;
 pub mod render;
+pub mod report;
 pub mod stats;
 pub mod tap;
 

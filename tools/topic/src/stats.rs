@@ -132,11 +132,6 @@ impl Arrivals {
         self.samples.is_empty()
     }
 
-    /// The newest arrival, ns.
-    pub fn last_ns(&self) -> Option<u64> {
-        self.samples.back().map(|s| s.0)
-    }
-
     fn span_s(&self) -> Option<f64> {
         let (first, last) = (self.samples.front()?.0, self.samples.back()?.0);
         (self.samples.len() >= 2 && last > first).then(|| (last - first) as f64 * 1e-9)

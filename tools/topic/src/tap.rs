@@ -327,16 +327,6 @@ impl Tap for RawTap {
     }
 }
 
-/// Every floe topic of `ns` that exists now (services of namespace `ns` whose topic name
-/// this build knows), sorted.
-pub fn existing_topics(node: &FloeNode, ns: &Namespace) -> Result<Vec<Topic>, DiscoveryError> {
-    Ok(node
-        .list_services(Some(ns))?
-        .into_iter()
-        .filter_map(|s| s.topic.parse().ok())
-        .collect())
-}
-
 /// The iceoryx2 node of a tap: no signal handlers (the tool installs its own), in-code
 /// configuration (works from any working directory).
 pub fn tap_node(name: &str, ns: Namespace) -> Result<FloeNode, NodeCreateError> {

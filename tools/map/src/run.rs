@@ -1,0 +1,141 @@
+//! [`run`]: `floe map` itself. It taps the stack, waits for the first [`Snapshot`], then
+//! writes a PNG (`-o`, with [`drawn_json`] on stdout under `--json`) or shows the live text
+//! view.
+//!
+//! ```
+//! use floe_map::Snapshot;
+//! use floe_map::run::drawn_json;
+//! use shared_types::OccupancyGrid;
+//! let snap = Snapshot::new(OccupancyGrid::new_boxed());
+//! let v = drawn_json("map.png".as_ref(), 640, 480, &snap);
+//! assert_eq!((v["file"].as_str(), v["pose"].is_null()), (Some("map.png"), true));
+//! ```
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use floe_runtime::Shutdown;
+use serde_json::{Value, json};
+use shared_types::Namespace;
+
+use crate::cli::Args;
+use crate::error::MapError;
+use crate::feed::Feed;
+use crate::{Snapshot, picture, text};
+
+/// What `floe map -o FILE --json` prints: the file, the picture's size, and what it shows.
+pub fn drawn_json(file: &Path, width_px: u32, height_px: u32, snap: &Snapshot) -> Value {
+    json!({
+        "file": file.display().to_string(),
+        "width_px": width_px,
+        "height_px": height_px,
+        "grid": {"width": snap.grid.width, "height": snap.grid.height,
+            "resolution_m": snap.grid.resolution_m,
+            "origin_x": snap.grid.origin_x, "origin_y": snap.grid.origin_y},
+        "pose": snap.pose.map(|p| json!({"x": p.x, "y": p.y, "theta": p.theta})),
+        "goal": snap.goal.map(|g| json!({"x": g.x, "y": g.y})),
+        "priority": snap.occupancy.map(|o| o.priority.to_vec()),
+        "support": snap.occupancy.map(|o| o.support.to_vec()),
+        "action": snap.action.map(|a| a.index),
+    })
+}
+
+/// Runs `floe map` with `args` until done or Ctrl-C (exit code 130 while still waiting).
+pub fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, MapError> {
+    let ns = Namespace::from_arg_or_env(args.ns.as_deref())?;
+    args.check()?;
+    if !args.no_idle && !floe_topic::become_idle() {
+        eprintln!("floe map: warning: cannot switch to the idle scheduling class");
+    }
+    let node = floe_topic::tap::tap_node("floe-map", ns)?;
+    let pose_topic = args.pose.topic();
+    let mut feed = Feed::open(&node, ns, pose_topic)?;
+    let Some(mut snap) = feed.wait(ns, args.timeout, shutdown)? else {
+        return Ok(ExitCode::from(130));
+    };
+    if snap.pose.is_none() {
+        eprintln!(
+            "floe map: warning: no pose on floe/{ns}/{} within {} s: drawing the grid alone",
+            pose_topic, args.timeout
+        );
+    }
+    if let Some(path) = &args.output {
+        write_png(&snap, path, args.json)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let color = args
+        .color
+        .unwrap_or_else(|| std::io::stdout().is_terminal());
+    let live = !args.once;
+    loop {
+        let frame = text(&snap, args.cols, color);
+        let ok = if live {
+            let header = format!("floe map: namespace {ns} (Ctrl-C to stop)\n");
+            floe_topic::out(&format!("\x1b[H\x1b[2J{header}{frame}"))
+        } else {
+            floe_topic::out(&frame)
+        };
+        if !ok || !live {
+            return Ok(ExitCode::SUCCESS);
+        }
+        let next = Instant::now() + Duration::from_secs_f64(args.interval);
+        while Instant::now() < next {
+            if shutdown.requested() {
+                return Ok(ExitCode::SUCCESS);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        feed.refresh(&mut snap)?;
+    }
+}
+
+/// Draws `snap` into a PNG at `path`; says so on stderr, or as JSON on stdout with `json`.
+fn write_png(snap: &Snapshot, path: &Path, json: bool) -> Result<(), MapError> {
+    let pic = picture(snap)?;
+    pic.save_png(path)?;
+    if json {
+        floe_topic::out_line(&drawn_json(path, pic.width_px(), pic.height_px(), snap).to_string());
+    } else {
+        eprintln!(
+            "floe map: wrote {} ({} x {} px)",
+            path.display(),
+            pic.width_px(),
+            pic.height_px()
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::{Action, OccupancyGrid, Pose2D, TrajectoryOccupancy};
+
+    #[test]
+    fn drawn_json_reports_everything_drawn() {
+        let mut snap = Snapshot::new(OccupancyGrid::new_boxed());
+        snap.pose = Some(Pose2D {
+            x: 1.0,
+            ..Pose2D::default()
+        });
+        snap.occupancy = Some(TrajectoryOccupancy::default());
+        snap.action = Some(Action {
+            index: 2,
+            ..Action::default()
+        });
+        let v = drawn_json(Path::new("a.png"), 10, 20, &snap);
+        assert_eq!(
+            (v["width_px"].as_u64(), v["height_px"].as_u64()),
+            (Some(10), Some(20))
+        );
+        assert_eq!(v["pose"]["x"], 1.0);
+        assert_eq!(v["action"], 2);
+        assert!(v["goal"].is_null());
+        assert_eq!(
+            v["priority"].as_array().map(Vec::len),
+            Some(shared_types::ACTIONS)
+        );
+    }
+}
