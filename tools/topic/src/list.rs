@@ -115,7 +115,7 @@ pub fn nothing_running(ns: Namespace, all_ns: bool, others: &[String]) -> String
     }
 }
 
-/// The header and rows of the table: [NAMESPACE] TOPIC TYPE SIZE PUB SUB [RATE].
+/// The header and rows of the table: `[NAMESPACE] TOPIC TYPE SIZE PUB SUB [RATE]`.
 pub fn list_rows(
     services: &[ServiceInfo],
     rates: &[Option<f64>],
