@@ -32,7 +32,7 @@ fn floe_up_lockstep_reaches_the_goal_on_paper_case1() {
         path >= shortest && shortest > 14.142 - 0.35,
         "{path} vs {shortest}"
     );
-    assert_eq!(v["collisions"], 0);
+    assert_eq!(v["collided"], false);
     for k in ["sim_time_s", "ticks", "min_clearance_m"] {
         assert!(v.get(k).is_some(), "{k} missing: {v}");
     }

@@ -1,5 +1,5 @@
 //! The report: the JSON document (stable keys, so runs can be compared across commits), the
-//! targets of issue #8 with their verdicts, and the human-readable table.
+//! performance targets with their verdicts, and the human-readable table.
 
 use std::fmt::Write as _;
 
@@ -593,7 +593,7 @@ pub fn render(r: &Report) -> String {
         out.push_str(&table(&["", "1 core", "2 cores", "2 / 1"], &t, 1));
     }
     if !r.targets.is_empty() {
-        let _ = writeln!(out, "\nTargets (issue #8)");
+        let _ = writeln!(out, "\nTargets");
         let t: Vec<Vec<String>> = r
             .targets
             .iter()

@@ -357,12 +357,18 @@ mod tests {
         let mut stubborn = Process::spawn(
             "stubborn",
             Command::new("sh")
-                .args(["-c", "trap '' INT; sleep 60"])
-                .stdin(Stdio::null()),
+                .args(["-c", "trap '' INT; echo ready; exec sleep 60"])
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped()),
         )
         .unwrap();
+        // Wait until the shell ignores SIGINT (it says so once the trap is set; an ignored
+        // signal stays ignored across exec).
+        let out = stubborn.child_mut().stdout.take().unwrap();
+        let mut line = String::new();
+        std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut line).unwrap();
+        assert_eq!(line, "ready\n");
         let mut polite = Process::spawn("polite", Command::new("sleep").arg("60")).unwrap();
-        std::thread::sleep(Duration::from_millis(100));
         let t = Instant::now();
         let esc = Escalation {
             grace: Duration::from_millis(300),

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use floe_runtime::FileError;
 use floe_runtime::{ClockMode, Shutdown};
 use floe_sim::summary::SummaryError;
 use floe_sim::{EpisodeSummary, LatencySummary};
@@ -22,7 +23,6 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, NamespaceError, Pose2D, Topic};
 use sim::episode::Outcome;
-use sim::file_error::FileError;
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
 
@@ -93,7 +93,8 @@ pub struct UpSummary {
     pub straight_line_m: f64,
     pub sim_time_s: f64,
     pub ticks: u64,
-    pub collisions: u32,
+    /// Whether the episode ended in a collision (an episode ends at its first).
+    pub collided: bool,
     pub min_clearance_m: f64,
     pub e2e_latency_us: LatencySummary,
     pub picture: Option<String>,
@@ -112,7 +113,7 @@ pub fn summarize(
         scenario: s.name.clone(),
         policy: policy.to_string(),
         seed: episode.seed,
-        collisions: u32::from(episode.outcome == Outcome::Collision),
+        collided: episode.outcome == Outcome::Collision,
         outcome: episode.outcome,
         path_length_m: path,
         shortest_path_m: shortest,
@@ -148,8 +149,9 @@ pub fn render(u: &UpSummary) -> String {
         u.sim_time_s, u.ticks
     ));
     s.push_str(&format!(
-        "  collisions    {}   min clearance {:.3} m\n",
-        u.collisions, u.min_clearance_m
+        "  collided      {}   min clearance {:.3} m\n",
+        if u.collided { "yes" } else { "no" },
+        u.min_clearance_m
     ));
     s.push_str(&format!(
         "  e2e latency   p50 {}   p99 {}   max {}",
