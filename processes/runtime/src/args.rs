@@ -26,12 +26,29 @@ use std::path::PathBuf;
 use shared_types::alloc_count::LoopStats;
 use shared_types::{Namespace, NamespaceError, WaitMode};
 
-/// `--ns`, `--scenario`, `--busy-poll`, `--stats`: the flags of every floe process.
-#[derive(Debug, Clone, clap::Args)]
-pub struct ProcessArgs {
+/// `--ns`: the namespace flag of every floe process and tool (checked where it is parsed).
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct NamespaceArg {
     /// Topic namespace (default: $FLOE_NS, else "default").
     #[arg(long, value_parser = Namespace::new)]
     pub ns: Option<Namespace>,
+}
+
+impl NamespaceArg {
+    /// `--ns` if given, else `$FLOE_NS`, else `default`.
+    pub fn namespace(&self) -> Result<Namespace, NamespaceError> {
+        match self.ns {
+            Some(ns) => Ok(ns),
+            None => Namespace::from_arg_or_env(None),
+        }
+    }
+}
+
+/// `--ns`, `--scenario`, `--busy-poll`, `--stats`: the flags of every floe process.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProcessArgs {
+    #[command(flatten)]
+    pub ns: NamespaceArg,
     /// The scenario: a built-in, random:SEED or a TOML file (floe-sim also takes
     /// `random`: a new generated world every episode). The other processes take the
     /// robot's and sensor's parameters from it.
@@ -49,10 +66,7 @@ pub struct ProcessArgs {
 impl ProcessArgs {
     /// `--ns` if given, else `$FLOE_NS`, else `default`.
     pub fn namespace(&self) -> Result<Namespace, NamespaceError> {
-        match &self.ns {
-            Some(ns) => Ok(*ns),
-            None => Namespace::from_arg_or_env(None),
-        }
+        self.ns.namespace()
     }
 
     /// Event-driven unless `--busy-poll`.

@@ -26,7 +26,9 @@ mod main_fn;
 mod shutdown;
 mod stamp;
 
-pub use args::{ProcessArgs, at_least_one, positive_f32, positive_f64, unit_interval_f32};
+pub use args::{
+    NamespaceArg, ProcessArgs, at_least_one, positive_f32, positive_f64, unit_interval_f32,
+};
 pub use clock::{ClockMode, UnknownClockMode};
 pub use file_error::{FileError, line_col};
 pub use main_fn::{process_main, tool_main};

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use clap::Parser;
 use floe_runtime::Shutdown;
 use serde_json::{Value, json};
-use shared_types::{Namespace, Pose2D, ServicePath, Topic, monotonic_ns};
+use shared_types::{Pose2D, ServicePath, Topic, monotonic_ns};
 
 use floe_bag::{RecordingWriter, message_json};
 use floe_topic::tap::{self, Tap, TapError};
@@ -39,9 +39,8 @@ struct Args {
     /// Overwrite the file if it exists.
     #[arg(long, short = 'f')]
     force: bool,
-    /// Namespace of the stack (default: $FLOE_NS, else "default").
-    #[arg(long)]
-    ns: Option<String>,
+    #[command(flatten)]
+    ns: floe_runtime::NamespaceArg,
     /// Stop after this many seconds.
     #[arg(long)]
     duration: Option<f64>,
@@ -83,7 +82,7 @@ fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {
 }
 
 fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    let ns = args.ns.namespace().map_err(|e| e.to_string())?;
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
     {

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use clap::Parser;
 use floe_runtime::Shutdown;
 use serde_json::{Value, json};
-use shared_types::{FloeNode, Namespace, Publisher, ServicePath, Topic, monotonic_ns};
+use shared_types::{FloeNode, Publisher, ServicePath, Topic, monotonic_ns};
 
 use floe_bag::{Recording, read_recording};
 use floe_topic::codec::{self, Codec, CodecVisitor};
@@ -31,9 +31,9 @@ struct Args {
     file: PathBuf,
     /// Only these topics (default: every recorded floe topic).
     topics: Vec<String>,
-    /// Namespace to publish in (default: $FLOE_NS, else "default").
-    #[arg(long)]
-    ns: Option<String>,
+    // --ns: the namespace to publish in
+    #[command(flatten)]
+    ns: floe_runtime::NamespaceArg,
     /// Playback speed factor (2 = twice as fast).
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
@@ -101,7 +101,7 @@ fn read(args: &Args, wanted: &[Topic]) -> Result<Recording, String> {
 }
 
 fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
-    let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+    let ns = args.ns.namespace().map_err(|e| e.to_string())?;
     if !(args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1000.0) {
         return Err(format!(
             "--speed must be within (0, 1000], got {}",

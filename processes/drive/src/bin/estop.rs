@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, ValueEnum};
-use shared_types::{EStop, FloeNode, Header, Namespace, Topic, monotonic_ns};
+use shared_types::{EStop, FloeNode, Header, Topic, monotonic_ns};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Command {
@@ -22,9 +22,8 @@ enum Command {
 )]
 struct Args {
     command: Command,
-    /// Topic namespace (default: $FLOE_NS, else "default").
-    #[arg(long)]
-    ns: Option<String>,
+    #[command(flatten)]
+    ns: floe_runtime::NamespaceArg,
     /// Keep the publisher up this long so late subscribers get it too, seconds.
     #[arg(long, default_value_t = 1.0)]
     hold: f64,
@@ -39,7 +38,7 @@ fn main() -> ExitCode {
                 args.hold
             ));
         }
-        let ns = Namespace::from_arg_or_env(args.ns.as_deref()).map_err(|e| e.to_string())?;
+        let ns = args.ns.namespace().map_err(|e| e.to_string())?;
         let node = FloeNode::builder("floe-estop")
             .namespace(ns)
             .create()
