@@ -186,13 +186,8 @@ pub mod floats {
 pub mod ranges {
     use super::*;
 
-    /// Writes every range (non-finite: `null`).
-    pub fn serialize<S: Serializer, const N: usize>(
-        xs: &[f32; N],
-        s: S,
-    ) -> Result<S::Ok, S::Error> {
-        serialize_floats(xs, s)
-    }
+    /// Writes every range (non-finite: `null`), as [`super::floats`] does.
+    pub use super::floats::serialize;
 
     /// Reads exactly `N` numbers or `null`s ([`NO_RETURN`](crate::NO_RETURN)).
     pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
