@@ -245,6 +245,13 @@ impl LoopStats {
         }
     }
 
+    /// Stops counting at the end of a run: [`stop`](Self::stop), then
+    /// [`set_missed`](Self::set_missed).
+    pub fn finish(&mut self, sent: u64, missed: u64) {
+        self.stop(sent);
+        self.set_missed(missed);
+    }
+
     /// Records the inputs' missed-sample total: the first call (at the start of counting)
     /// sets the baseline, later calls set [`missed`](Self::missed) to the growth since, so
     /// samples lost while connections are set up at start-up do not count.

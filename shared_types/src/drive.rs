@@ -15,6 +15,8 @@
 //! assert!(cmd.estop_latched() && !cmd.watchdog_stop());
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -28,10 +30,7 @@ pub const TICKS_PER_REV: i64 = 1200;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::WheelTicks::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct WheelTicks {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
@@ -44,11 +43,7 @@ pub struct WheelTicks {
     /// (simulated time `tick * dt_s`) that `floe-drive`'s watchdog runs on.
     pub tick: u64,
     /// The control period, seconds (the drive's limiter steps by exactly this in lockstep).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub dt_s: f32,
     /// The episode these counts belong to (a new episode re-initialises odometry).
     pub episode: u32,
@@ -61,27 +56,16 @@ const _: () = assert!(size_of::<WheelTicks>() == 56 && align_of::<WheelTicks>() 
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::WheelCommand::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct WheelCommand {
     /// Common header (origin: the scan behind the action that led to this command).
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
     pub header: Header,
     /// Left wheel angular velocity, rad/s (positive drives forward).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub left_rad_s: f32,
     /// Right wheel angular velocity, rad/s (positive drives forward).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub right_rad_s: f32,
     /// [`WheelCommand::WATCHDOG_STOP`] | [`WheelCommand::ESTOP_LATCHED`].
     pub flags: u32,
@@ -114,10 +98,7 @@ impl WheelCommand {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::EStop::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct EStop {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]

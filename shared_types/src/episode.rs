@@ -13,6 +13,8 @@
 //! assert!(status.episode_state().is_err());
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -77,10 +79,7 @@ impl TryFrom<u32> for EpisodeState {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::EpisodeStatus::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct EpisodeStatus {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
@@ -101,53 +100,25 @@ pub struct EpisodeStatus {
     /// Simulation ticks so far in this episode.
     pub ticks: u64,
     /// Simulated time so far, seconds.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub sim_time_s: f64,
     /// Distance driven so far, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub path_length_m: f64,
     /// Straight-line distance to the goal, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub distance_to_goal_m: f64,
     /// Smallest clearance between the robot's footprint and any obstacle so far, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub min_clearance_m: f64,
     /// Median scan-to-wheel-command latency so far, microseconds.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub e2e_p50_us: f64,
     /// 99th percentile scan-to-wheel-command latency so far, microseconds.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub e2e_p99_us: f64,
     /// Largest scan-to-wheel-command latency so far, microseconds.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub e2e_max_us: f64,
 }
 

@@ -21,6 +21,8 @@
 //! assert_eq!(grid.cell(GRID_W, 0), None);
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -39,10 +41,7 @@ pub const LOG_ODDS_UNKNOWN: i8 = 0;
 #[repr(C)]
 #[derive(Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::OccupancyGrid::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct OccupancyGrid {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
@@ -52,28 +51,16 @@ pub struct OccupancyGrid {
     /// Rows in use, `<= GRID_H`.
     pub height: u32,
     /// Edge length of a cell, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub resolution_m: f32,
     /// Always 0.
     #[cfg_attr(feature = "wire", serde(skip))]
     pub _pad: u32,
     /// World x of the lower-left corner of cell (0, 0), metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub origin_x: f64,
     /// World y of the lower-left corner of cell (0, 0), metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub origin_y: f64,
     /// Log-odds per cell (0 unknown, > 0 occupied, < 0 free), row-major, stride `width`.
     #[cfg_attr(

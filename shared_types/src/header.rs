@@ -27,10 +27,7 @@ use iceoryx2_bb_posix::clock::{ClockType, Time};
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, Hash, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Header::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct Header {
     /// Per-publisher sequence number, starting at 1. Assigned by
     /// [`Publisher`](crate::Publisher) on every send (whatever the caller wrote), so gaps

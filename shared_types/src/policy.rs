@@ -16,6 +16,8 @@
 //! assert!(!action.is_masked(ACTIONS)); // out of range is never masked
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -27,10 +29,7 @@ pub const ACTIONS: usize = 5;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::TrajectoryOccupancy::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct TrajectoryOccupancy {
     /// Common header (origin: the scan the grid was updated with).
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
@@ -38,14 +37,14 @@ pub struct TrajectoryOccupancy {
     /// Occupancy of the "Priority" voxels (close to the trajectory) per action.
     #[cfg_attr(
         feature = "wire",
-        serde(with = "crate::wire::floats"),
+        serde(with = "wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub priority: [f32; ACTIONS],
     /// Occupancy of the "Support" voxels (farther from the trajectory) per action.
     #[cfg_attr(
         feature = "wire",
-        serde(with = "crate::wire::floats"),
+        serde(with = "wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub support: [f32; ACTIONS],
@@ -58,10 +57,7 @@ const _: () =
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Action::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct Action {
     /// Common header (origin: the scan the decision was based on).
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
@@ -71,23 +67,15 @@ pub struct Action {
     /// Bit `a` set: action `a` was masked by the safety shield.
     pub shield_mask: u32,
     /// Commanded forward velocity, m/s.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub v: f32,
     /// Commanded angular velocity, rad/s, counter-clockwise positive.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub omega: f32,
     /// The network's (or table's) Q-value per action.
     #[cfg_attr(
         feature = "wire",
-        serde(with = "crate::wire::floats"),
+        serde(with = "wire::floats"),
         schemars(with = "[Option<f32>; ACTIONS]")
     )]
     pub q_values: [f32; ACTIONS],

@@ -12,6 +12,8 @@
 //! assert!((pose.distance_to(goal.x, goal.y) - 14.142).abs() < 1e-3);
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -23,48 +25,25 @@ use crate::header::Header;
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Pose2D::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct Pose2D {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
     pub header: Header,
     /// Position x, metres (world frame).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub x: f64,
     /// Position y, metres (world frame).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub y: f64,
     /// Heading, radians, counter-clockwise from the world x axis.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub theta: f64,
     /// Forward velocity, m/s.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub v: f64,
     /// Angular velocity, rad/s, counter-clockwise positive.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub omega: f64,
 }
 
@@ -81,27 +60,16 @@ impl Pose2D {
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::Goal::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct Goal {
     /// Common header.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
     pub header: Header,
     /// Target x, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub x: f64,
     /// Target y, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f64>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f64>"))]
     pub y: f64,
 }
 

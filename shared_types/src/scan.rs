@@ -24,6 +24,8 @@
 //! assert!((scan.beam_angle(90) - core::f32::consts::FRAC_PI_2).abs() < 1e-6);
 //! ```
 
+#[cfg(feature = "wire")]
+use crate::wire;
 use iceoryx2::prelude::{PlacementDefault, ZeroCopySend};
 
 use crate::header::Header;
@@ -38,41 +40,22 @@ pub const NO_RETURN: f32 = f32::INFINITY;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::LaserScan::v1")]
-#[cfg_attr(
-    feature = "wire",
-    derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema)
-)]
+#[cfg_attr(feature = "wire", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema))]
 pub struct LaserScan {
     /// Common header; `origin_stamp_ns == stamp_ns` for a scan.
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
     pub header: Header,
     /// Angle of beam 0 in the robot frame, radians (CCW positive, 0 = forward).
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub angle_min: f32,
     /// Angle between two consecutive beams, radians.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub angle_increment: f32,
     /// Shortest range the sensor can measure, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub range_min: f32,
     /// Longest range the sensor can measure, metres.
-    #[cfg_attr(
-        feature = "wire",
-        serde(with = "crate::wire::float"),
-        schemars(with = "Option<f32>")
-    )]
+    #[cfg_attr(feature = "wire", serde(with = "wire::float"), schemars(with = "Option<f32>"))]
     pub range_max: f32,
     /// Measured ranges in metres; [`NO_RETURN`] (`f32::INFINITY`) where no echo came back.
     #[cfg_attr(

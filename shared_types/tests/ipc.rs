@@ -453,39 +453,22 @@ fn large_sample_is_written_through_the_loan() {
     assert!(sub.receive().unwrap().is_none());
 }
 
+/// The scan's layout under an older version of its type name (same size).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]
 #[type_name("floe::LaserScan::v0")]
 struct LaserScanV0 {
-    header: Header,
-    angle_min: f32,
-    angle_increment: f32,
-    range_min: f32,
-    range_max: f32,
-    ranges: [f32; SCAN_BEAMS],
-}
-
-impl Default for LaserScanV0 {
-    fn default() -> Self {
-        Self {
-            header: Header::default(),
-            angle_min: 0.0,
-            angle_increment: 0.0,
-            range_min: 0.0,
-            range_max: 0.0,
-            ranges: [0.0; SCAN_BEAMS],
-        }
-    }
+    scan: LaserScan,
 }
 
 impl TopicSample for LaserScanV0 {
     const TYPE_NAME: &'static str = "floe::LaserScan::v0";
     const TOPIC: Option<Topic> = Some(Topic::Scan);
     fn header(&self) -> &Header {
-        &self.header
+        &self.scan.header
     }
     fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
+        &mut self.scan.header
     }
 }
 

@@ -50,15 +50,7 @@ fn bare_rays_24(bencher: Bencher) {
     bencher.bench_local(|| {
         k = (k + 1) % poses.len();
         let (o, th) = poses[k];
-        let mut acc = 0.0f32;
-        for &i in &POLICY_BEAMS {
-            let a = th + beam_angle(i);
-            acc += world
-                .map()
-                .cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0)
-                .unwrap_or(12.0);
-        }
-        acc
+        sum_of_rays(&world, o, th, POLICY_BEAMS.iter().copied())
     });
 }
 
@@ -81,15 +73,18 @@ fn bare_rays_360(bencher: Bencher) {
     let s = Scenario::load("paper-case1").unwrap();
     let world = World::new(&s, 1);
     let (o, th) = (s.start.position(), s.start.theta);
-    bencher.bench_local(|| {
-        let mut acc = 0.0f32;
-        for i in 0..SCAN_BEAMS {
+    bencher.bench_local(|| sum_of_rays(&world, o, th, 0..SCAN_BEAMS));
+}
+
+/// The static map's ranges (12 m at most) of `beams` from `o`, heading `th`, summed.
+fn sum_of_rays(world: &World, o: Vec2, th: f32, beams: impl Iterator<Item = usize>) -> f32 {
+    beams
+        .map(|i| {
             let a = th + beam_angle(i);
-            acc += world
+            world
                 .map()
                 .cast_ray(o, Vec2::new(a.cos(), a.sin()), 12.0)
-                .unwrap_or(12.0);
-        }
-        acc
-    });
+                .unwrap_or(12.0)
+        })
+        .sum()
 }

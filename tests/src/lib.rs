@@ -121,6 +121,17 @@ impl Processes {
         }
     }
 
+    /// The four processes in a namespace of their own, realtime at 10 Hz, floe-policy on
+    /// the DWA baseline, an episode of up to 300 simulated seconds.
+    pub fn realtime_stack(tag: &str) -> Self {
+        let mut p = Self::new(tag);
+        p.spawn("floe-drive", &[]);
+        p.spawn("floe-slam", &[]);
+        p.spawn("floe-policy", &["--policy", "dwa"]);
+        p.spawn("floe-sim", &["--max-sim-seconds", "300"]);
+        p
+    }
+
     /// Runs a floe command to completion (no namespace flag added): exit code, stdout, stderr.
     pub fn run_to_end(
         name: &str,

@@ -9,7 +9,6 @@
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::Context;
 use clap::Parser;
 use floe_drive::{DriveConfig, DriveNode};
 use floe_runtime::{ProcessArgs, Shutdown, positive_f64};
@@ -21,11 +20,7 @@ use sim::scenario::Scenario;
 static ALLOC: CountingAlloc = CountingAlloc;
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "floe-drive",
-    version,
-    about = "The motor drive as a floe process"
-)]
+#[command(name = "floe-drive", version, about = "The motor drive as a floe process")]
 #[command(allow_negative_numbers = true)]
 struct Args {
     #[command(flatten)]
@@ -36,7 +31,7 @@ struct Args {
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
-    let scenario = Scenario::load(&args.common.scenario).map_err(anyhow::Error::msg)?;
+    let scenario = Scenario::load(&args.common.scenario)?;
     let node = FloeNode::builder("floe-drive")
         .namespace(args.common.namespace()?)
         .create()?;
@@ -60,12 +55,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let mode = args.common.wait_mode();
     let waitset = node.waitset()?;
     let _attached = match mode {
-        WaitMode::Event => Some(
-            listeners
-                .iter()
-                .map(|l| waitset.attach(l))
-                .collect::<Result<Vec<_>, _>>()?,
-        ),
+        WaitMode::Event => Some(waitset.attach_all(&listeners)?),
         WaitMode::BusyPoll => None,
     };
     let sent = || odom.sent() + cmds.sent();
@@ -74,13 +64,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         match mode {
             WaitMode::Event => {
                 stats.wakeup();
-                waitset
-                    .wait(Duration::from_millis(100))
-                    .context("waiting on wheel_ticks/action/estop")?;
-                // The WaitSet only says something arrived; consume the notifications.
-                for l in &listeners {
-                    l.try_wait()?;
-                }
+                waitset.wait_and_consume(&listeners, Duration::from_millis(100))?;
             }
             WaitMode::BusyPoll => std::thread::yield_now(),
         }
@@ -103,8 +87,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             cmds.publish_with(|c| drive.on_action(&a, c))?;
         }
     }
-    stats.stop(sent());
-    stats.set_missed(missed());
+    stats.finish(sent(), missed());
     Ok(())
 }
 

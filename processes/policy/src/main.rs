@@ -42,7 +42,7 @@ struct Args {
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
-    let scenario = Scenario::load(&args.common.scenario).map_err(anyhow::Error::msg)?;
+    let scenario = Scenario::load(&args.common.scenario)?;
     let policy = floe_policy::load_policy(&args.policy)?;
     let shield = (!args.no_shield).then_some(ShieldParams {
         priority_threshold: args.shield_threshold,
@@ -81,8 +81,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             }
         }
     }
-    stats.stop(actions.sent());
-    stats.set_missed(missed());
+    stats.finish(actions.sent(), missed());
     Ok(())
 }
 

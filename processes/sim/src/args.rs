@@ -9,15 +9,16 @@
 //! assert!(SimArgs::try_parse_from(["floe-sim", "--speed", "0"]).is_err());
 //! ```
 
+use std::time::Duration;
+
 use clap::Parser;
 use floe_runtime::{ClockMode, ProcessArgs, positive_f32, positive_f64};
+use sim::scenario::Scenario;
+
+use crate::{SimClock, SimCore};
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "floe-sim",
-    version,
-    about = "The simulated world and LIDAR as a floe process"
-)]
+#[command(name = "floe-sim", version, about = "The simulated world and LIDAR as a floe process")]
 #[command(allow_negative_numbers = true)]
 pub struct SimArgs {
     #[command(flatten)]
@@ -53,4 +54,42 @@ pub struct SimArgs {
     /// Write the ground-truth trajectory here as CSV (episode,tick,x,y,theta; exact f32 values).
     #[arg(long)]
     pub trajectory: Option<std::path::PathBuf>,
+}
+
+impl SimArgs {
+    /// The world to run: `--scenario` (its timeout replaced by `--max-sim-seconds`), or a
+    /// new generated world every episode for `random`.
+    pub fn core(&self) -> Result<SimCore, floe_runtime::FileError> {
+        if self.common.scenario == crate::RANDOM_PER_EPISODE {
+            return Ok(SimCore::random_worlds(self.seed));
+        }
+        let mut scenario = Scenario::load(&self.common.scenario)?;
+        if let Some(t) = self.max_sim_seconds {
+            scenario.max_sim_seconds = t;
+        }
+        Ok(SimCore::new(scenario, self.seed))
+    }
+
+    /// The clock `--clock` asks for, for a world stepping `dt_s` simulated seconds a tick.
+    pub fn clock(&self, dt_s: f64) -> SimClock {
+        match self.clock {
+            ClockMode::Lockstep => SimClock::lockstep(seconds(self.stall_timeout)),
+            ClockMode::Realtime => SimClock::realtime(dt_s, self.speed),
+        }
+    }
+
+    /// How long to wait for the other processes' ports.
+    pub fn ready_timeout(&self) -> Duration {
+        seconds(self.ready_timeout)
+    }
+
+    /// Whether `ticks` (summed over episodes) reached `--max-total-ticks`.
+    pub fn out_of_ticks(&self, ticks: u64) -> bool {
+        self.max_total_ticks.is_some_and(|m| ticks >= m)
+    }
+}
+
+/// A flag's seconds as a duration (flags are positive and finite; capped at ~31 years).
+fn seconds(s: f64) -> Duration {
+    Duration::from_secs_f64(s.min(1e9))
 }

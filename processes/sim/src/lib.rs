@@ -31,7 +31,7 @@ pub mod trajectory;
 pub use args::SimArgs;
 pub use clock::{ClockPolicy, ClockStep, SimClock};
 pub use node::{SimNode, TickSink};
-pub use ports::SimPublishers;
+pub use ports::{InputError, SimInputs, SimPublishers};
 pub use summary::{EpisodeSummary, LatencySummary};
 
 use hdrhistogram::Histogram;

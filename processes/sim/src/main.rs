@@ -6,104 +6,61 @@
 //! interrupted, 1 on an error. The logic is [`floe_sim::SimNode`] (world, clock, the order
 //! of a tick's samples); this loop moves the samples.
 
-use std::io::Write;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::Context;
 use clap::Parser;
-use floe_runtime::{ClockMode, Shutdown};
-use floe_sim::{ClockStep, SimArgs, SimClock, SimCore, SimNode, SimPublishers};
+use floe_runtime::Shutdown;
+use floe_sim::{SimArgs, SimInputs, SimNode, SimPublishers};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::{FloeNode, Waiter, WheelCommand, monotonic_ns};
+use shared_types::{FloeNode, monotonic_ns};
 use sim::episode::Outcome;
-use sim::scenario::Scenario;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
-/// How a run ended.
+/// How a run ended: every episode ran to its end (whether each reached the goal), or not.
 enum RunEnd {
-    /// Every episode ran to its end; whether each reached the goal.
-    Done {
-        all_goal: bool,
-    },
+    Done { all_goal: bool },
     Interrupted,
 }
 
 fn run(args: &SimArgs, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<RunEnd> {
-    let per_episode = args.common.scenario == floe_sim::RANDOM_PER_EPISODE;
-    let core = if per_episode {
-        SimCore::random_worlds(args.seed)
-    } else {
-        let mut scenario = Scenario::load(&args.common.scenario).map_err(anyhow::Error::msg)?;
-        if let Some(t) = args.max_sim_seconds {
-            scenario.max_sim_seconds = t;
-        }
-        SimCore::new(scenario, args.seed)
-    };
+    let core = args.core()?;
     let node = FloeNode::builder("floe-sim")
         .namespace(args.common.namespace()?)
         .create()?;
-    let cmds = node.subscriber::<WheelCommand>()?;
-    let waiter = Waiter::new(node.listener::<WheelCommand>()?, args.common.wait_mode());
+    let inputs = SimInputs::open(&node, args.common.wait_mode())?;
     let mut ports = SimPublishers::open(&node)?;
-    let ready_timeout = Duration::from_secs_f64(args.ready_timeout.min(1e9));
-    if !args.no_wait_ready
-        && !floe_sim::ready::wait_for_peers(&node, ready_timeout, || shutdown.requested())?
-    {
+    let stop = || shutdown.requested();
+    if !args.no_wait_ready && !floe_sim::ready::wait_for_peers(&node, args.ready_timeout(), stop)? {
         return Ok(RunEnd::Interrupted);
     }
     let mut trajectory = match &args.trajectory {
         Some(path) => Some(floe_sim::trajectory::Writer::create(path)?),
         None => None,
     };
-    let clock = match args.clock {
-        ClockMode::Lockstep => {
-            SimClock::lockstep(Duration::from_secs_f64(args.stall_timeout.min(1e9)))
-        }
-        ClockMode::Realtime => SimClock::realtime(core.world().scenario().dt as f64, args.speed),
-    };
+    let clock = args.clock(core.world().scenario().dt as f64);
     let mut sim = SimNode::new(core, clock);
-    let mut all_goal = true;
-    let mut total_ticks = 0u64;
+    let (mut all_goal, mut total_ticks) = (true, 0u64);
     for k in 0..args.episodes {
         sim.start_episode(k, Instant::now());
-        let mut interrupted = false;
-        loop {
-            stats.on_tick(ports.sent(), cmds.missed());
-            let stamp = monotonic_ns();
-            sim.publish_tick(stamp, Instant::now(), &mut ports)?;
+        let interrupted = loop {
+            stats.on_tick(ports.sent(), inputs.missed());
+            sim.publish_tick(monotonic_ns(), Instant::now(), &mut ports)?;
             if let Some(w) = trajectory.as_mut() {
                 w.write_pose(sim.core())?;
             }
-            let wheels = loop {
-                while let Some(c) = cmds.receive()? {
-                    sim.on_wheel_command(&c, monotonic_ns());
-                }
-                if shutdown.requested() {
-                    break None;
-                }
-                match sim.poll(Instant::now()) {
-                    ClockStep::Apply(wheels) => break Some(wheels),
-                    ClockStep::Wait(d) => waiter.wait(d)?,
-                    ClockStep::Stalled { tick, seconds } => anyhow::bail!(
-                        "lockstep stalled: no wheel command for tick {tick} within {seconds} s (is floe-drive running, and floe-policy?)"
-                    ),
-                }
-            };
-            let Some(wheels) = wheels else {
-                interrupted = true;
-                break;
+            let Some(wheels) = inputs.next_wheels(&mut sim, stop)? else {
+                break true;
             };
             total_ticks += 1;
-            if sim.apply(wheels).is_done() || args.max_total_ticks.is_some_and(|m| total_ticks >= m)
-            {
-                break;
+            if sim.apply(wheels).is_done() || args.out_of_ticks(total_ticks) {
+                break false;
             }
-        }
-        stats.stop(ports.sent());
-        stats.set_missed(cmds.missed());
+        };
+        stats.finish(ports.sent(), inputs.missed());
         if let Some(w) = trajectory.as_mut() {
             if !interrupted {
                 w.write_pose(sim.core())?;
@@ -112,16 +69,15 @@ fn run(args: &SimArgs, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Re
         }
         // Final status, so every subscriber sees how the episode ended.
         sim.publish_final(monotonic_ns(), &mut ports)?;
-        let mut out = std::io::stdout().lock();
-        serde_json::to_writer(&mut out, &sim.summary())?;
-        writeln!(out)
-            .and_then(|()| out.flush())
+        let summary = sim.summary();
+        summary
+            .write_line(std::io::stdout().lock())
             .context("writing the summary")?;
-        all_goal &= sim.core().tracker().outcome == Outcome::Goal;
+        all_goal &= summary.outcome == Outcome::Goal;
         if interrupted {
             return Ok(RunEnd::Interrupted);
         }
-        if args.max_total_ticks.is_some_and(|m| total_ticks >= m) {
+        if args.out_of_ticks(total_ticks) {
             break;
         }
     }

@@ -1,5 +1,6 @@
 //! [`SimPublishers`]: the publishers of a tick's samples, as the [`TickSink`] a
-//! [`SimNode`](crate::SimNode) writes into (each sample filled in place in its loan).
+//! [`SimNode`](crate::SimNode) writes into (each sample filled in place in its loan), and
+//! [`SimInputs`]: the wheel commands it waits for.
 //!
 //! ```no_run
 //! use shared_types::{FloeNode, Namespace};
@@ -11,12 +12,75 @@
 //! # }
 //! ```
 
-use shared_types::{
-    EpisodeStatus, FloeNode, Goal, LaserScan, OpenError, Pose2D, Publisher, SendError, Topic,
-    WheelTicks,
-};
+use std::time::Instant;
 
-use crate::TickSink;
+use shared_types::{
+    EpisodeStatus, FloeNode, Goal, LaserScan, OpenError, Pose2D, Publisher, ReceiveError,
+    SendError, Subscriber, Topic, WaitError, WaitMode, Waiter, WheelCommand, WheelTicks,
+    monotonic_ns,
+};
+use sim::robot::WheelSpeeds;
+
+use crate::{ClockStep, SimNode, TickSink};
+
+/// Why [`SimInputs::next_wheels`] gave up.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    #[error(
+        "lockstep stalled: no wheel command for tick {tick} within {seconds} s (is floe-drive running, and floe-policy?)"
+    )]
+    Stalled { tick: u64, seconds: f64 },
+}
+
+/// `wheel_cmd`: the subscriber and the event the simulator sleeps on.
+#[derive(Debug)]
+pub struct SimInputs {
+    cmds: Subscriber<WheelCommand>,
+    waiter: Waiter,
+}
+
+impl SimInputs {
+    /// Opens the subscriber and its listener on `node`.
+    pub fn open(node: &FloeNode, mode: WaitMode) -> Result<Self, OpenError> {
+        Ok(Self {
+            cmds: node.subscriber::<WheelCommand>()?,
+            waiter: Waiter::new(node.listener::<WheelCommand>()?, mode),
+        })
+    }
+
+    /// Hands every wheel command that arrived to `sim` until its clock says to apply one;
+    /// `None` once `stop()` says to shut down.
+    pub fn next_wheels(
+        &self,
+        sim: &mut SimNode,
+        stop: impl Fn() -> bool,
+    ) -> Result<Option<WheelSpeeds>, InputError> {
+        loop {
+            while let Some(c) = self.cmds.receive()? {
+                sim.on_wheel_command(&c, monotonic_ns());
+            }
+            if stop() {
+                return Ok(None);
+            }
+            match sim.poll(Instant::now()) {
+                ClockStep::Apply(wheels) => return Ok(Some(wheels)),
+                ClockStep::Wait(d) => self.waiter.wait(d)?,
+                ClockStep::Stalled { tick, seconds } => {
+                    return Err(InputError::Stalled { tick, seconds });
+                }
+            }
+        }
+    }
+
+    /// Wheel commands lost to a full queue.
+    pub fn missed(&self) -> u64 {
+        self.cmds.missed()
+    }
+}
 
 /// `scan`, `episode`, `goal`, `ground_truth` and `wheel_ticks`.
 #[derive(Debug)]

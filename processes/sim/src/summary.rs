@@ -76,6 +76,12 @@ impl EpisodeSummary {
         serde_json::to_string(self).unwrap_or_default()
     }
 
+    /// Writes the summary as one line and flushes, so a reader sees each episode as it ends.
+    pub fn write_line(&self, mut out: impl std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "{}", self.to_json_line())?;
+        out.flush()
+    }
+
     /// Parses one line `floe-sim` printed.
     pub fn from_json_line(line: &str) -> Result<Self, SummaryError> {
         serde_json::from_str(line.trim()).map_err(|cause| SummaryError {

@@ -507,6 +507,17 @@ noise_std = 0.0
         .unwrap()
     }
 
+    /// The corridor's world, a SLAM-lite for it, the first scan and SLAM's step on it.
+    fn corridor_first_scan() -> (World, Slam, [f32; SCAN_BEAMS], SlamOutput) {
+        let s = corridor();
+        let world = World::new(&s, 3);
+        let mut slam = slam_for(&s);
+        let mut scan = [0.0; SCAN_BEAMS];
+        world.scan(&mut scan);
+        let first = slam.step(&scan, world.pose());
+        (world, slam, scan, first)
+    }
+
     fn slam_for(s: &Scenario) -> Slam {
         Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap()
     }
@@ -599,12 +610,7 @@ noise_std = 0.0
 
     #[test]
     fn sim_world_scan_maps_walls_and_blocks() {
-        let s = corridor();
-        let world = World::new(&s, 3);
-        let mut slam = slam_for(&s);
-        let mut scan = [0.0; SCAN_BEAMS];
-        world.scan(&mut scan);
-        let first = slam.step(&scan, world.pose());
+        let (world, mut slam, scan, first) = corridor_first_scan();
         // one scan: free cells are at -8 (0.40), which reads as no better than unknown (0.3)
         assert!(first.priority.iter().all(|&p| p == 0.3), "{first:?}");
         let mut out = first;
@@ -664,12 +670,7 @@ noise_std = 0.0
 
     #[test]
     fn rejected_poses_leave_the_map_alone() {
-        let s = corridor();
-        let world = World::new(&s, 3);
-        let mut slam = slam_for(&s);
-        let mut scan = [0.0; SCAN_BEAMS];
-        world.scan(&mut scan);
-        let first = slam.step(&scan, world.pose());
+        let (_, mut slam, scan, first) = corridor_first_scan();
         let cells = *slam.grid().cells();
         for bad in [
             Pose2::new(f32::NAN, 1.0, 0.0),

@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use floe_runtime::{ProcessArgs, Shutdown, at_least_one};
-use floe_slam::{SlamConfig, SlamNode};
+use floe_slam::{Slam, SlamConfig, SlamNode};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{
     EpisodeStatus, FloeNode, LaserScan, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy, Waiter,
@@ -41,12 +41,17 @@ struct Args {
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
-    let scenario = Scenario::load(&args.common.scenario).map_err(anyhow::Error::msg)?;
+    let scenario = Scenario::load(&args.common.scenario)?;
     let config = SlamConfig {
         scan_matching: !args.no_scan_matching,
         ..SlamConfig::default()
     };
-    let mut slam = SlamNode::new(config, scenario.lidar, scenario.robot, scenario.start)?;
+    let mut slam = SlamNode::new(Slam::new(
+        config,
+        scenario.lidar,
+        scenario.robot,
+        scenario.start,
+    )?);
     let node = FloeNode::builder("floe-slam")
         .namespace(args.common.namespace()?)
         .create()?;
@@ -87,8 +92,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             }
         }
     }
-    stats.stop(sent());
-    stats.set_missed(missed());
+    stats.finish(sent(), missed());
     Ok(())
 }
 

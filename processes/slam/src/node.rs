@@ -13,12 +13,12 @@
 //! Nothing allocates per call.
 //!
 //! ```
-//! use floe_slam::{SlamConfig, SlamNode};
+//! use floe_slam::{Slam, SlamConfig, SlamNode};
 //! use shared_types::{Header, LaserScan, OccupancyGrid, Pose2D};
 //! use sim::{scenario::Scenario, world::World};
 //!
 //! let s = Scenario::load("paper-case1").unwrap();
-//! let mut node = SlamNode::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap();
+//! let mut node = SlamNode::new(Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap());
 //! let world = World::new(&s, 1);
 //! let mut scan = LaserScan { header: Header::at(100), ..LaserScan::default() };
 //! world.scan(&mut scan.ranges);
@@ -39,10 +39,9 @@ use shared_types::{
     EpisodeStatus, Header, LaserScan, OccupancyGrid, Pose2D, TrajectoryOccupancy, monotonic_ns,
 };
 use sim::geometry::Pose2;
-use sim::lidar::{LidarParams, SCAN_BEAMS};
-use sim::robot::RobotParams;
+use sim::lidar::SCAN_BEAMS;
 
-use crate::{ConfigError, Slam, SlamConfig};
+use crate::Slam;
 
 /// Scans kept for pairing: enough for an odometry sample a few scans late.
 pub const SCANS_KEPT: usize = 4;
@@ -72,18 +71,8 @@ pub struct SlamNode {
 }
 
 impl SlamNode {
-    /// SLAM-lite for this sensor and robot, its map centred on `start`.
-    pub fn new(
-        config: SlamConfig,
-        lidar: LidarParams,
-        robot: RobotParams,
-        start: Pose2,
-    ) -> Result<Self, ConfigError> {
-        Ok(Self::from_slam(Slam::new(config, lidar, robot, start)?))
-    }
-
     /// A node around a built [`Slam`] (building one is the costly part: clone this instead).
-    pub fn from_slam(slam: Slam) -> Self {
+    pub fn new(slam: Slam) -> Self {
         Self {
             slam,
             scans: Box::new(OriginRing::new([f32::INFINITY; SCAN_BEAMS])),
@@ -157,13 +146,15 @@ impl SlamNode {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::SlamConfig;
     use sim::scenario::Scenario;
     use sim::world::World;
 
     fn setup() -> (Scenario, World, SlamNode) {
         let s = Scenario::load("paper-case1").unwrap();
         let world = World::new(&s, 3);
-        let node = SlamNode::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap();
+        let node =
+            SlamNode::new(Slam::new(SlamConfig::default(), s.lidar, s.robot, s.start).unwrap());
         (s, world, node)
     }
 

@@ -125,6 +125,28 @@ impl WaitSet {
         Ok(WaitSetGuard { guard, path })
     }
 
+    /// Attaches every one of `listeners`.
+    pub fn attach_all<'w, 'l>(
+        &'w self,
+        listeners: &'l [Listener],
+    ) -> Result<Vec<WaitSetGuard<'w, 'l>>, WaitSetError> {
+        listeners.iter().map(|l| self.attach(l)).collect()
+    }
+
+    /// [`wait`](Self::wait)s, then consumes the notifications of `listeners` (the WaitSet
+    /// only says that something arrived), so the next wait sleeps until the next publish.
+    pub fn wait_and_consume(
+        &self,
+        listeners: &[Listener],
+        timeout: Duration,
+    ) -> Result<(), WaitError> {
+        self.wait(timeout)?;
+        for l in listeners {
+            l.try_wait()?;
+        }
+        Ok(())
+    }
+
     /// Waits at most `timeout` for a publish on any attached listener's topic; returns the
     /// number of attachments that had an event (0: timed out, or a signal arrived).
     pub fn wait(&self, timeout: Duration) -> Result<usize, WaitError> {

@@ -14,15 +14,6 @@ use shared_types::{FloeNode, LaserScan, Namespace};
 const RECORD: &str = env!("CARGO_BIN_EXE_floe-record");
 const REPLAY: &str = env!("CARGO_BIN_EXE_floe-replay");
 
-fn start_stack(tag: &str) -> Processes {
-    let mut p = Processes::new(tag);
-    p.spawn("floe-drive", &[]);
-    p.spawn("floe-slam", &[]);
-    p.spawn("floe-policy", &["--policy", "dwa"]);
-    p.spawn("floe-sim", &["--max-sim-seconds", "300"]);
-    p
-}
-
 /// Waits until scans flow in `ns`.
 fn wait_for_scans(ns: &str) {
     let ns = Namespace::new(ns).unwrap();
@@ -153,7 +144,7 @@ fn without_seq(mut v: Value) -> Value {
 
 #[test]
 fn record_read_back_and_replay() {
-    let stack = start_stack("bag");
+    let stack = Processes::realtime_stack("bag");
     let ns = stack.ns.clone();
     wait_for_scans(&ns);
     let dir = temp_dir("bag");

@@ -323,15 +323,20 @@ struct RawEnd<T: Pod> {
     _node: Node<Ipc>,
 }
 
-fn raw_end<T: Pod>(rx: &str, tx: &str, topic: Topic, mode: Mode, read: bool) -> Res<RawEnd<T>> {
+/// A bare iceoryx2 node with floe's configuration (the baseline bypasses floe's ports).
+fn raw_node(name: &str) -> Res<Node<Ipc>> {
     let cfg = floe_config(None).map_err(|e| e.to_string())?;
-    let name = NodeName::new("floe-bench-raw").map_err(|e| format!("{e:?}"))?;
-    let node = NodeBuilder::new()
+    let name = NodeName::new(name).map_err(|e| format!("{e:?}"))?;
+    NodeBuilder::new()
         .name(&name)
         .config(&cfg)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| format!("cannot create an iceoryx2 node: {e}"))?;
+        .map_err(|e| format!("cannot create an iceoryx2 node: {e}"))
+}
+
+fn raw_end<T: Pod>(rx: &str, tx: &str, topic: Topic, mode: Mode, read: bool) -> Res<RawEnd<T>> {
+    let node = raw_node("floe-bench-raw")?;
     let q = qos(topic);
     let service_name =
         |s: &str| ServiceName::new(s).map_err(|e| format!("bad service name {s:?}: {e:?}"));
@@ -510,31 +515,57 @@ impl<S: Read + Write> Endpoint for StreamEnd<S> {
     }
 }
 
-fn configure_uds(s: &UnixStream, mode: Mode) -> Res<()> {
-    let e = |e: std::io::Error| format!("cannot configure the Unix socket: {e}");
-    match mode {
-        Mode::Poll => s.set_nonblocking(true).map_err(e),
-        Mode::Event => {
-            s.set_read_timeout(Some(Duration::from_millis(50)))
-                .map_err(e)?;
-            s.set_write_timeout(Some(Duration::from_millis(50)))
-                .map_err(e)
-        }
-    }
+/// A stream socket the bench measures (Unix or TCP).
+trait Socket: Read + Write + Sized + 'static {
+    /// Its name in messages.
+    const NAME: &'static str;
+    fn set_nonblocking(&self, on: bool) -> std::io::Result<()>;
+    fn set_timeouts(&self, timeout: Option<Duration>) -> std::io::Result<()>;
+    /// Sends small messages at once (TCP's Nagle off; nothing for a Unix socket).
+    fn send_at_once(&self) -> std::io::Result<()>;
 }
 
-fn configure_tcp(s: &TcpStream, mode: Mode) -> Res<()> {
-    let e = |e: std::io::Error| format!("cannot configure the TCP socket: {e}");
-    s.set_nodelay(true).map_err(e)?;
-    match mode {
-        Mode::Poll => s.set_nonblocking(true).map_err(e),
+/// `Socket` for a std stream type: its own methods, under `name`.
+macro_rules! impl_socket {
+    ($stream:ty, $name:literal, |$s:ident| $send_at_once:expr) => {
+        impl Socket for $stream {
+            const NAME: &'static str = $name;
+            fn set_nonblocking(&self, on: bool) -> std::io::Result<()> {
+                <$stream>::set_nonblocking(self, on)
+            }
+            fn set_timeouts(&self, t: Option<Duration>) -> std::io::Result<()> {
+                self.set_read_timeout(t)?;
+                self.set_write_timeout(t)
+            }
+            fn send_at_once(&self) -> std::io::Result<()> {
+                let $s = self;
+                $send_at_once
+            }
+        }
+    };
+}
+
+impl_socket!(UnixStream, "Unix socket", |_s| Ok(()));
+impl_socket!(TcpStream, "TCP socket", |s| s.set_nodelay(true));
+
+/// A connected socket set up for `case` (non-blocking to poll, short timeouts to block) as
+/// the bench's end of a stream of `T`.
+fn stream_end<T: Pod, S: Socket>(s: S, case: Case) -> Res<Box<dyn Endpoint>> {
+    let e = |e: std::io::Error| format!("cannot configure the {}: {e}", S::NAME);
+    s.send_at_once().map_err(e)?;
+    match case.mode {
+        Mode::Poll => s.set_nonblocking(true).map_err(e)?,
         Mode::Event => {
-            s.set_read_timeout(Some(Duration::from_millis(50)))
-                .map_err(e)?;
-            s.set_write_timeout(Some(Duration::from_millis(50)))
-                .map_err(e)
+            s.set_nonblocking(false).map_err(e)?;
+            s.set_timeouts(Some(Duration::from_millis(50))).map_err(e)?;
         }
     }
+    Ok(Box::new(StreamEnd::new(
+        s,
+        size_of::<T>(),
+        case.mode,
+        case.read,
+    )))
 }
 
 /// One measured case.
@@ -665,16 +696,11 @@ fn floe_paths(case: Case, tag: &str) -> Res<(ServicePath, ServicePath)> {
     ))
 }
 
-fn accept_within<L, S>(
-    accept: L,
-    peer: &mut Proc,
-    what: &str,
-    stderr: &Path,
-    stop: &Shutdown,
-) -> Res<S>
+fn accept_within<L, S: Socket>(accept: L, peer: &mut Proc, stderr: &Path, stop: &Shutdown) -> Res<S>
 where
     L: Fn() -> std::io::Result<S>,
 {
+    let what = S::NAME;
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
         match accept() {
@@ -739,21 +765,10 @@ fn run_typed<T: Pod>(
                 .set_nonblocking(true)
                 .map_err(|e| format!("cannot configure {}: {e}", path.display()))?;
             let mut peer = spawn(&path.display().to_string(), "-")?;
-            let s = accept_within(
-                || listener.accept().map(|(s, _)| s),
-                &mut peer,
-                "Unix socket",
-                &stderr,
-                stop,
-            )?;
-            s.set_nonblocking(false)
-                .map_err(|e| format!("cannot configure the Unix socket: {e}"))?;
-            configure_uds(&s, case.mode)?;
+            let accept = || listener.accept().map(|(s, _)| s);
+            let s = accept_within(accept, &mut peer, &stderr, stop)?;
             let _ = std::fs::remove_file(&path);
-            (
-                Box::new(StreamEnd::new(s, size_of::<T>(), case.mode, case.read)),
-                peer,
-            )
+            (stream_end::<T, _>(s, case)?, peer)
         }
         Transport::Tcp => {
             let listener = TcpListener::bind("127.0.0.1:0")
@@ -765,20 +780,9 @@ fn run_typed<T: Pod>(
                 .set_nonblocking(true)
                 .map_err(|e| format!("cannot configure the TCP listener: {e}"))?;
             let mut peer = spawn(&addr.to_string(), "-")?;
-            let s = accept_within(
-                || listener.accept().map(|(s, _)| s),
-                &mut peer,
-                "TCP",
-                &stderr,
-                stop,
-            )?;
-            s.set_nonblocking(false)
-                .map_err(|e| format!("cannot configure the TCP socket: {e}"))?;
-            configure_tcp(&s, case.mode)?;
-            (
-                Box::new(StreamEnd::new(s, size_of::<T>(), case.mode, case.read)),
-                peer,
-            )
+            let accept = || listener.accept().map(|(s, _)| s);
+            let s = accept_within(accept, &mut peer, &stderr, stop)?;
+            (stream_end::<T, _>(s, case)?, peer)
         }
     };
 
@@ -888,13 +892,11 @@ fn echo_typed<T: Pod>(case: Case, a: &str, b: &str, stop: &Shutdown) -> Res<()> 
         )?),
         Transport::Uds => {
             let s = UnixStream::connect(a).map_err(|e| format!("cannot connect to {a}: {e}"))?;
-            configure_uds(&s, case.mode)?;
-            Box::new(StreamEnd::new(s, size_of::<T>(), case.mode, case.read))
+            stream_end::<T, _>(s, case)?
         }
         Transport::Tcp => {
             let s = TcpStream::connect(a).map_err(|e| format!("cannot connect to {a}: {e}"))?;
-            configure_tcp(&s, case.mode)?;
-            Box::new(StreamEnd::new(s, size_of::<T>(), case.mode, case.read))
+            stream_end::<T, _>(s, case)?
         }
     };
     loop {
@@ -937,14 +939,7 @@ fn median_ns(batches: u32, per_batch: u32, mut f: impl FnMut() -> Res<()>) -> Re
 
 /// Measures [`HopCosts`] on an event service of floe's configuration and QoS.
 pub fn hop_costs() -> Res<HopCosts> {
-    let cfg = floe_config(None).map_err(|e| e.to_string())?;
-    let name = NodeName::new("floe-bench-costs").map_err(|e| format!("{e:?}"))?;
-    let node = NodeBuilder::new()
-        .name(&name)
-        .config(&cfg)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()
-        .map_err(|e| format!("cannot create an iceoryx2 node: {e}"))?;
+    let node = raw_node("floe-bench-costs")?;
     let q = qos(Topic::Scan);
     let open = |tag: &str, max_id: Option<usize>| -> Res<_> {
         let service = format!("floe-bench/{}/costs-{tag}", std::process::id());
@@ -1103,8 +1098,8 @@ mod tests {
     fn endpoints_round_trip_in_process() {
         let stop = Shutdown::manual();
         let (a, b) = UnixStream::pair().unwrap();
-        configure_uds(&a, Mode::Event).unwrap();
-        configure_uds(&b, Mode::Event).unwrap();
+        a.set_timeouts(Some(Duration::from_millis(50))).unwrap();
+        b.set_timeouts(Some(Duration::from_millis(50))).unwrap();
         let mut x = StreamEnd::new(a, 1480, Mode::Event, true);
         let mut y = StreamEnd::new(b, 1480, Mode::Event, true);
         let until = || Instant::now() + Duration::from_secs(5);

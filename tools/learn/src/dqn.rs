@@ -15,10 +15,6 @@
 //! on the thread count or on timing: the same seed gives the same network, bit for bit
 //! (`--threads 1` computes the same thing on one core).
 
-use std::sync::atomic::AtomicBool;
-
-use floe_policy::Policy;
-use floe_policy::file::LoadedPolicy;
 use floe_policy::mlp::Mlp;
 use floe_policy::train::{Adam, BATCH, Loss, Workspace, td_grad};
 use serde_json::{Map, Value, json};
@@ -27,13 +23,12 @@ use sim::episode::Outcome;
 use sim::observation::OBS_LEN;
 use sim::robot::N_ACTIONS;
 
-use crate::episodes::{EpisodeSpec, Mix};
+use crate::episodes::EpisodeSpec;
 use crate::replay::{Replay, Transition};
-use crate::run::Validation;
 use crate::shaping::{Shaper, Shaping};
 use sim::rng::SeedableRng;
 
-use crate::trainer::{self, Algorithm, Checkpoint, Finished, LoopConfig, Session, Trained};
+use crate::trainer::{Algorithm, Finished, LoopConfig, Session};
 use crate::{SplitMix64, below, mix, unit};
 
 const LANES: usize = 2;
@@ -42,16 +37,13 @@ const HALF: usize = BATCH / LANES;
 /// The DQN's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DqnConfig {
-    pub episodes: u64,
-    pub seed: u64,
+    /// Episodes, seed, epsilon schedule and validation period: the shared loop's part.
+    pub schedule: LoopConfig,
     pub gamma: f32,
     pub learning_rate: f32,
     /// Updates start once the replay holds this many transitions.
     pub train_start: usize,
     pub replay_capacity: usize,
-    pub eps_start: f32,
-    pub eps_decay: f32,
-    pub eps_min: f32,
     /// Learner updates between copies of the online network into the target network.
     pub target_update: u64,
     pub loss: Loss,
@@ -60,8 +52,6 @@ pub struct DqnConfig {
     pub reward_scale: f32,
     /// 1 or 2 threads (same result).
     pub threads: usize,
-    /// Validate (and keep the best network) every this many episodes; 0: never.
-    pub validate_every: u64,
     pub validation_seeds: usize,
     pub shaping: Shaping,
     /// Lockstep rounds (two environment steps each) per update: 1 is one update of 64
@@ -72,21 +62,23 @@ pub struct DqnConfig {
 impl Default for DqnConfig {
     fn default() -> Self {
         Self {
-            episodes: 3000,
-            seed: 1,
+            schedule: LoopConfig {
+                episodes: 3000,
+                seed: 1,
+                eps_start: 1.0,
+                eps_decay: 0.99,
+                eps_min: 0.05,
+                validate_every: 100,
+            },
             gamma: 0.99,
             learning_rate: 2.5e-4,
             train_start: 64,
             replay_capacity: 1_000_000,
-            eps_start: 1.0,
-            eps_decay: 0.99,
-            eps_min: 0.05,
             target_update: 2000,
             loss: Loss::Huber,
             double: true,
             reward_scale: 0.1,
             threads: 2,
-            validate_every: 100,
             validation_seeds: 6,
             shaping: Shaping::Geodesic,
             update_every: 1,
@@ -97,26 +89,21 @@ impl Default for DqnConfig {
 impl DqnConfig {
     /// The hyper-parameters for the policy file's header.
     pub fn hyperparameters(&self) -> Map<String, Value> {
-        let v = json!({
+        self.schedule.hyperparameters(json!({
             "gamma": self.gamma,
             "learning_rate": self.learning_rate,
             "optimizer": "adam",
             "batch": BATCH,
             "train_start": self.train_start,
             "replay_capacity": self.replay_capacity,
-            "epsilon_start": self.eps_start,
-            "epsilon_decay_per_episode": self.eps_decay,
-            "epsilon_min": self.eps_min,
             "target_update_every_updates": self.target_update,
             "loss": self.loss.as_str(),
             "double_dqn": self.double,
             "reward_scale": self.reward_scale,
             "env_steps_per_update": LANES as u64 * self.update_every.max(1),
-            "validate_every": self.validate_every,
             "validation_seeds": self.validation_seeds,
             "progress_shaping": self.shaping.as_str(),
-        });
-        v.as_object().cloned().unwrap_or_default()
+        }))
     }
 }
 
@@ -224,9 +211,9 @@ pub struct Dqn<'c> {
 }
 
 impl<'c> Dqn<'c> {
-    /// A fresh learner: the online and target networks seeded from `cfg.seed`.
+    /// A fresh learner: the online and target networks seeded from `cfg.schedule.seed`.
     pub fn new(cfg: &'c DqnConfig) -> Self {
-        let net = Mlp::new_seeded(mix(cfg.seed, 0x0E7));
+        let net = Mlp::new_seeded(mix(cfg.schedule.seed, 0x0E7));
         Self {
             cfg,
             learner: Learner {
@@ -240,7 +227,7 @@ impl<'c> Dqn<'c> {
                 gsum: Mlp::zeros(),
             },
             lanes: Vec::with_capacity(LANES),
-            batch_rng: SplitMix64::seed_from_u64(mix(cfg.seed, 0xBA7C)),
+            batch_rng: SplitMix64::seed_from_u64(mix(cfg.schedule.seed, 0xBA7C)),
             loss_ema: 0.0,
             round: 0,
         }
@@ -272,7 +259,7 @@ impl Algorithm for Dqn<'_> {
             shaper,
             label: spec.label,
             obs,
-            rng: SplitMix64::seed_from_u64(mix(self.cfg.seed ^ 0xAC7, lane as u64)),
+            rng: SplitMix64::seed_from_u64(mix(self.cfg.schedule.seed ^ 0xAC7, lane as u64)),
             epsilon,
             ep_return: 0.0,
             ep_steps: 0,
@@ -360,47 +347,4 @@ impl Algorithm for Dqn<'_> {
     fn updates(&self) -> u64 {
         self.learner.updates
     }
-
-    fn as_policy(policy: Mlp) -> Policy {
-        Policy::Dqn(policy)
-    }
-
-    fn saved(policy: Mlp) -> LoadedPolicy {
-        LoadedPolicy::Dqn(policy)
-    }
-}
-
-impl DqnConfig {
-    /// The shared loop's settings.
-    pub fn loop_config(&self) -> LoopConfig {
-        LoopConfig {
-            episodes: self.episodes,
-            seed: self.seed,
-            eps_start: self.eps_start,
-            eps_decay: self.eps_decay,
-            eps_min: self.eps_min,
-            validate_every: self.validate_every,
-        }
-    }
-}
-
-/// Trains a DQN with the shared loop. `stop` (Ctrl-C) ends it early with what it has.
-pub fn train(
-    cfg: &DqnConfig,
-    mix_: &mut Mix,
-    validation: &Validation,
-    stop: &AtomicBool,
-    quiet: bool,
-    checkpoint: Checkpoint<'_, Mlp>,
-) -> Trained<Mlp> {
-    let mut dqn = Dqn::new(cfg);
-    trainer::train(
-        &mut dqn,
-        &cfg.loop_config(),
-        mix_,
-        validation,
-        stop,
-        quiet,
-        checkpoint,
-    )
 }

@@ -8,35 +8,26 @@
 //! network: the floor is reached after ~3000 episodes), 20 000 episodes. Validation and
 //! best-policy selection are the DQN's.
 
-use std::sync::atomic::AtomicBool;
-
-use floe_policy::Policy;
-use floe_policy::file::LoadedPolicy;
 use floe_policy::qtable::{QTable, state_index};
 use serde_json::{Map, Value, json};
 use sim::env::Env;
 use sim::episode::Outcome;
 use sim::robot::N_ACTIONS;
 
-use crate::episodes::{EpisodeSpec, Mix};
-use crate::run::Validation;
+use crate::episodes::EpisodeSpec;
 use crate::shaping::{Shaper, Shaping};
 use sim::rng::SeedableRng;
 
-use crate::trainer::{self, Algorithm, Checkpoint, Finished, LoopConfig, Session, Trained};
+use crate::trainer::{Algorithm, Finished, LoopConfig, Session};
 use crate::{SplitMix64, below, mix, unit};
 
 /// Q-learning's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QlConfig {
-    pub episodes: u64,
-    pub seed: u64,
+    /// Episodes, seed, epsilon schedule and validation period: the shared loop's part.
+    pub schedule: LoopConfig,
     pub alpha: f32,
     pub gamma: f32,
-    pub eps_start: f32,
-    pub eps_decay: f32,
-    pub eps_min: f32,
-    pub validate_every: u64,
     pub validation_seeds: usize,
     pub shaping: Shaping,
 }
@@ -44,14 +35,16 @@ pub struct QlConfig {
 impl Default for QlConfig {
     fn default() -> Self {
         Self {
-            episodes: 20_000,
-            seed: 1,
+            schedule: LoopConfig {
+                episodes: 20_000,
+                seed: 1,
+                eps_start: 1.0,
+                eps_decay: 0.999,
+                eps_min: 0.05,
+                validate_every: 500,
+            },
             alpha: 0.1,
             gamma: 0.99,
-            eps_start: 1.0,
-            eps_decay: 0.999,
-            eps_min: 0.05,
-            validate_every: 500,
             validation_seeds: 6,
             shaping: Shaping::Geodesic,
         }
@@ -60,20 +53,13 @@ impl Default for QlConfig {
 
 impl QlConfig {
     pub fn hyperparameters(&self) -> Map<String, Value> {
-        json!({
+        self.schedule.hyperparameters(json!({
             "alpha": self.alpha,
             "gamma": self.gamma,
-            "epsilon_start": self.eps_start,
-            "epsilon_decay_per_episode": self.eps_decay,
-            "epsilon_min": self.eps_min,
             "initial_q": 0.0,
-            "validate_every": self.validate_every,
             "validation_seeds": self.validation_seeds,
             "progress_shaping": self.shaping.as_str(),
-        })
-        .as_object()
-        .cloned()
-        .unwrap_or_default()
+        }))
     }
 }
 
@@ -116,12 +102,12 @@ pub struct Ql<'c> {
 }
 
 impl<'c> Ql<'c> {
-    /// A zero table and the exploration stream seeded from `cfg.seed`.
+    /// A zero table and the exploration stream seeded from `cfg.schedule.seed`.
     pub fn new(cfg: &'c QlConfig) -> Self {
         Self {
             cfg,
             table: QTable::new(0.0),
-            rng: SplitMix64::seed_from_u64(mix(cfg.seed, 0x7AB1E)),
+            rng: SplitMix64::seed_from_u64(mix(cfg.schedule.seed, 0x7AB1E)),
             episode: None,
             updates: 0,
         }
@@ -211,47 +197,4 @@ impl Algorithm for Ql<'_> {
     fn updates(&self) -> u64 {
         self.updates
     }
-
-    fn as_policy(policy: QTable) -> Policy {
-        Policy::QTable(policy)
-    }
-
-    fn saved(policy: QTable) -> LoadedPolicy {
-        LoadedPolicy::QTable(policy)
-    }
-}
-
-impl QlConfig {
-    /// The shared loop's settings.
-    pub fn loop_config(&self) -> LoopConfig {
-        LoopConfig {
-            episodes: self.episodes,
-            seed: self.seed,
-            eps_start: self.eps_start,
-            eps_decay: self.eps_decay,
-            eps_min: self.eps_min,
-            validate_every: self.validate_every,
-        }
-    }
-}
-
-/// Trains a Q table with the shared loop. `stop` (Ctrl-C) ends it early with what it has.
-pub fn train(
-    cfg: &QlConfig,
-    mix_: &mut Mix,
-    validation: &Validation,
-    stop: &AtomicBool,
-    quiet: bool,
-    checkpoint: Checkpoint<'_, QTable>,
-) -> Trained<QTable> {
-    let mut ql = Ql::new(cfg);
-    trainer::train(
-        &mut ql,
-        &cfg.loop_config(),
-        mix_,
-        validation,
-        stop,
-        quiet,
-        checkpoint,
-    )
 }

@@ -10,8 +10,7 @@
 //! - [`Algorithm::act`]: act in every lane and observe the step (one round);
 //! - [`Algorithm::update`]: learn from the round, and hand its steps and finished
 //!   episodes to the [`Session`] (which draws the lane's next episode);
-//! - [`Algorithm::policy`] / [`Algorithm::as_policy`] / [`Algorithm::saved`]: what is
-//!   validated, checkpointed and saved.
+//! - [`Algorithm::policy`]: what is validated, checkpointed and saved (a [`Learned`]).
 //!
 //! A round is `act` then `update`; the loop stops after the round in which the last
 //! episode finished, or in which Ctrl-C was seen.
@@ -21,12 +20,13 @@
 //! use floe_learn::episodes::{Mix, StartParams};
 //! use floe_learn::ql::{Ql, QlConfig};
 //! use floe_learn::run::Validation;
-//! let cfg = QlConfig { episodes: 3, ..QlConfig::default() };
+//! let mut cfg = QlConfig::default();
+//! cfg.schedule.episodes = 3;
 //! let mut mix = Mix::parse(&["paper-case1".into()], 1, StartParams::default()).unwrap();
 //! let no_validation = Validation::new(Vec::new(), 0, 0);
 //! let stop = AtomicBool::new(false);
 //! let t = floe_learn::trainer::train(
-//!     &mut Ql::new(&cfg), &cfg.loop_config(), &mut mix, &no_validation, &stop, true,
+//!     &mut Ql::new(&cfg), &cfg.schedule, &mut mix, &no_validation, &stop, true,
 //!     &mut |_episodes, _env_steps, _table| {},
 //! );
 //! assert_eq!(t.stats.episodes(), 3);
@@ -37,6 +37,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use floe_policy::Policy;
 use floe_policy::file::LoadedPolicy;
+use floe_policy::mlp::Mlp;
+use floe_policy::qtable::QTable;
+use serde_json::{Map, Value, json};
 use sim::episode::Outcome;
 
 use crate::episodes::{EpisodeSpec, Mix};
@@ -58,6 +61,21 @@ pub struct LoopConfig {
     pub validate_every: u64,
 }
 
+impl LoopConfig {
+    /// A policy file's hyper-parameters: the algorithm's own (a JSON object) and the loop's.
+    pub fn hyperparameters(&self, algorithm: Value) -> Map<String, Value> {
+        let mut all = match algorithm {
+            Value::Object(map) => map,
+            _ => Map::new(),
+        };
+        all.insert("epsilon_start".into(), json!(self.eps_start));
+        all.insert("epsilon_decay_per_episode".into(), json!(self.eps_decay));
+        all.insert("epsilon_min".into(), json!(self.eps_min));
+        all.insert("validate_every".into(), json!(self.validate_every));
+        all
+    }
+}
+
 /// One finished episode, as an algorithm reports it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Finished<'a> {
@@ -74,7 +92,7 @@ pub struct Finished<'a> {
 /// A learning rule the loop drives (see the module doc).
 pub trait Algorithm {
     /// What is validated, checkpointed and shipped: the network, the table.
-    type Policy: Clone;
+    type Policy: Learned;
     /// Its name on the progress bar (`dqn`, `ql`).
     const NAME: &'static str;
     /// Episodes it runs at once.
@@ -92,10 +110,34 @@ pub trait Algorithm {
     fn policy(&self) -> &Self::Policy;
     /// Learner updates so far.
     fn updates(&self) -> u64;
+}
+
+/// A policy an algorithm learns: the network, the table.
+pub trait Learned: Clone {
     /// The policy as the stack runs it (for validation).
-    fn as_policy(policy: Self::Policy) -> Policy;
+    fn into_policy(self) -> Policy;
     /// The policy as a policy file stores it.
-    fn saved(policy: Self::Policy) -> LoadedPolicy;
+    fn into_saved(self) -> LoadedPolicy;
+}
+
+impl Learned for Mlp {
+    fn into_policy(self) -> Policy {
+        Policy::Dqn(self)
+    }
+
+    fn into_saved(self) -> LoadedPolicy {
+        LoadedPolicy::Dqn(self)
+    }
+}
+
+impl Learned for QTable {
+    fn into_policy(self) -> Policy {
+        Policy::QTable(self)
+    }
+
+    fn into_saved(self) -> LoadedPolicy {
+        LoadedPolicy::QTable(self)
+    }
 }
 
 /// Checkpoint hook: called with (episodes done, env steps so far, current policy) after
@@ -108,14 +150,13 @@ pub struct Session<'a, P> {
     mix: &'a mut Mix,
     validation: &'a Validation,
     checkpoint: Checkpoint<'a, P>,
-    as_policy: fn(P) -> Policy,
     next_episode: u64,
     stats: Stats,
     progress: Progress,
     best: Option<(u64, Score, P)>,
 }
 
-impl<P: Clone> Session<'_, P> {
+impl<P: Learned> Session<'_, P> {
     /// The next episode to run and its exploration rate, or `None` once every episode
     /// of the run has finished.
     pub fn next_episode(&mut self) -> Option<(EpisodeSpec, f32)> {
@@ -154,7 +195,7 @@ impl<P: Clone> Session<'_, P> {
             self.cfg.validate_every,
             n,
             policy,
-            self.as_policy,
+            P::into_policy,
             &self.progress,
             &mut self.best,
         );
@@ -193,7 +234,6 @@ pub fn train<A: Algorithm>(
         mix,
         validation,
         checkpoint,
-        as_policy: A::as_policy,
         next_episode: 0,
         stats: Stats::default(),
         progress: Progress::new(A::NAME, cfg.episodes, quiet),
@@ -246,11 +286,9 @@ mod tests {
     use crate::ql::{Ql, QlConfig};
 
     fn run(episodes: u64, stop: bool) -> Trained<floe_policy::qtable::QTable> {
-        let cfg = QlConfig {
-            episodes,
-            validate_every: 0,
-            ..QlConfig::default()
-        };
+        let mut cfg = QlConfig::default();
+        cfg.schedule.episodes = episodes;
+        cfg.schedule.validate_every = 0;
         let list = ["paper-case1,paper-case2".to_string()];
         let mut mix = Mix::parse(&list, 1, StartParams::default()).unwrap();
         let none = Validation::new(Vec::new(), 0, 0);
@@ -258,7 +296,7 @@ mod tests {
         let mut checkpoints = 0;
         let t = train(
             &mut Ql::new(&cfg),
-            &cfg.loop_config(),
+            &cfg.schedule,
             &mut mix,
             &none,
             &stop,

@@ -22,7 +22,7 @@ use serde_json::{Map, Value};
 use crate::episodes::{Mix, StartParams};
 use crate::run::{Score, Validation, save_policy, sibling, write_curve_csv, write_curve_png};
 use crate::train_cli::{Algo, Args, Keep};
-use crate::trainer::{self, Algorithm, LoopConfig};
+use crate::trainer::{self, Algorithm, Learned, LoopConfig};
 use crate::{dqn, ql};
 
 /// Why `floe train` failed.
@@ -120,20 +120,23 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
     match args.algo {
         Algo::Dqn => {
             let cfg = dqn::DqnConfig {
-                episodes,
-                seed: args.seed,
+                schedule: LoopConfig {
+                    episodes,
+                    seed: args.seed,
+                    eps_decay: args.eps_decay.unwrap_or(0.99),
+                    eps_min: args.eps_min,
+                    validate_every: args.validate_every.unwrap_or(100),
+                    ..dqn::DqnConfig::default().schedule
+                },
                 gamma: args.gamma,
                 learning_rate: args.lr,
                 train_start: args.train_start,
                 replay_capacity: args.replay,
-                eps_decay: args.eps_decay.unwrap_or(0.99),
-                eps_min: args.eps_min,
                 target_update: args.target_update,
                 loss: args.loss.into(),
                 double: !args.no_double,
                 reward_scale: args.reward_scale,
                 threads: args.threads,
-                validate_every: args.validate_every.unwrap_or(100),
                 validation_seeds: args.validation_seeds,
                 shaping: args.shaping.into(),
                 ..dqn::DqnConfig::default()
@@ -143,30 +146,32 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
                 args,
                 out: &out,
                 hyper: cfg.hyperparameters(),
-                loop_cfg: cfg.loop_config(),
+                loop_cfg: cfg.schedule,
                 reports_updates: true,
             };
             run.train(&mut algo, &mut mix, &validation, stop)
         }
         Algo::Ql => {
             let cfg = ql::QlConfig {
-                episodes,
-                seed: args.seed,
+                schedule: LoopConfig {
+                    episodes,
+                    seed: args.seed,
+                    eps_decay: args.eps_decay.unwrap_or(0.999),
+                    eps_min: args.eps_min,
+                    validate_every: args.validate_every.unwrap_or(500),
+                    ..ql::QlConfig::default().schedule
+                },
                 alpha: args.alpha,
                 gamma: args.gamma,
-                eps_decay: args.eps_decay.unwrap_or(0.999),
-                eps_min: args.eps_min,
-                validate_every: args.validate_every.unwrap_or(500),
                 validation_seeds: args.validation_seeds,
                 shaping: args.shaping.into(),
-                ..ql::QlConfig::default()
             };
             let mut algo = ql::Ql::new(&cfg);
             let run = Run {
                 args,
                 out: &out,
                 hyper: cfg.hyperparameters(),
-                loop_cfg: cfg.loop_config(),
+                loop_cfg: cfg.schedule,
                 reports_updates: false,
             };
             run.train(&mut algo, &mut mix, &validation, stop)
@@ -238,7 +243,7 @@ impl Run<'_> {
         let hyper = &self.hyper;
         let mut on_ckpt = |n: u64, steps: u64, policy: &A::Policy| {
             if args.checkpoint_every > 0 && n.is_multiple_of(args.checkpoint_every) {
-                let r = checkpoint(args, &ckpt, n, steps, A::saved(policy.clone()), hyper);
+                let r = checkpoint(args, &ckpt, n, steps, policy.clone().into_saved(), hyper);
                 if let Err(e) = r {
                     save_err.get_or_insert(e);
                 }
@@ -302,7 +307,7 @@ impl Run<'_> {
         let curve_png = curve_csv.with_extension("png");
         save_policy(
             self.out,
-            A::saved(policy),
+            policy.into_saved(),
             self.hyper.clone(),
             info.clone(),
             metrics_map,

@@ -2,10 +2,11 @@
 
 use std::sync::atomic::AtomicBool;
 
-use floe_learn::dqn::{DqnConfig, train};
+use floe_learn::dqn::{Dqn, DqnConfig};
 use floe_learn::episodes::{Mix, StartParams};
-use floe_learn::ql::{QlConfig, train as train_ql};
+use floe_learn::ql::{Ql, QlConfig};
 use floe_learn::run::{Validation, save_policy};
+use floe_learn::trainer::{self, Algorithm, LoopConfig, Trained};
 use floe_policy::Policy;
 use floe_policy::file::{LoadedPolicy, PolicyFile, TrainingInfo};
 use serde_json::Map;
@@ -74,56 +75,64 @@ fn greedy(policy: &Policy, yaw: f32) -> (f32, Outcome) {
     }
 }
 
+/// Trains `algorithm` quietly on [`mix`], without validation, checkpoints or Ctrl-C.
+fn train_quietly<A: Algorithm>(algorithm: &mut A, schedule: &LoopConfig) -> Trained<A::Policy> {
+    let none = Validation::new(Vec::new(), 0, 0);
+    let stop = AtomicBool::new(false);
+    trainer::train(
+        algorithm,
+        schedule,
+        &mut mix(),
+        &none,
+        &stop,
+        true,
+        &mut |_, _, _| {},
+    )
+}
+
+fn train_dqn(cfg: &DqnConfig) -> Trained<floe_policy::mlp::Mlp> {
+    train_quietly(&mut Dqn::new(cfg), &cfg.schedule)
+}
+
+fn train_ql(cfg: &QlConfig) -> Trained<floe_policy::qtable::QTable> {
+    train_quietly(&mut Ql::new(cfg), &cfg.schedule)
+}
+
 fn tiny_cfg(threads: usize) -> DqnConfig {
     DqnConfig {
-        episodes: 30,
-        seed: 3,
-        eps_decay: 0.9,
+        schedule: LoopConfig {
+            episodes: 30,
+            seed: 3,
+            eps_decay: 0.9,
+            validate_every: 0,
+            ..DqnConfig::default().schedule
+        },
         target_update: 200,
         learning_rate: 1e-3,
         replay_capacity: 20_000,
         threads,
-        validate_every: 0,
         ..DqnConfig::default()
     }
 }
 
 #[test]
 fn tiny_dqn_run_is_deterministic_and_improves() {
-    let stop = AtomicBool::new(false);
-    let none = Validation::new(Vec::new(), 0, 0);
     let untrained = Policy::Dqn(floe_policy::mlp::Mlp::new_seeded(floe_learn::mix(3, 0x0E7)));
     let t0 = std::time::Instant::now();
-    let a = train(
-        &tiny_cfg(2),
-        &mut mix(),
-        &none,
-        &stop,
-        true,
-        &mut |_, _, _| {},
-    );
+    let a = train_dqn(&tiny_cfg(2));
     eprintln!(
         "tiny run: {} env steps, {} updates, {:?}",
         a.stats.env_steps,
         a.updates,
         t0.elapsed()
     );
-    let short = DqnConfig {
-        episodes: 4,
-        ..tiny_cfg(1)
-    };
-    let b1 = train(&short, &mut mix(), &none, &stop, true, &mut |_, _, _| {});
-    let b2 = train(
-        &DqnConfig {
-            threads: 2,
-            ..short
-        },
-        &mut mix(),
-        &none,
-        &stop,
-        true,
-        &mut |_, _, _| {},
-    );
+    let mut short = tiny_cfg(1);
+    short.schedule.episodes = 4;
+    let b1 = train_dqn(&short);
+    let b2 = train_dqn(&DqnConfig {
+        threads: 2,
+        ..short
+    });
     assert_eq!(
         b1.chosen.params(),
         b2.chosen.params(),
@@ -148,16 +157,15 @@ fn tiny_dqn_run_is_deterministic_and_improves() {
 
 #[test]
 fn tiny_ql_run_is_deterministic_and_improves() {
-    let stop = AtomicBool::new(false);
-    let none = Validation::new(Vec::new(), 0, 0);
-    let cfg = QlConfig {
+    let mut cfg = QlConfig::default();
+    cfg.schedule = LoopConfig {
         episodes: 300,
         eps_decay: 0.98,
         validate_every: 0,
-        ..QlConfig::default()
+        ..cfg.schedule
     };
-    let a = train_ql(&cfg, &mut mix(), &none, &stop, true, &mut |_, _, _| {});
-    let b = train_ql(&cfg, &mut mix(), &none, &stop, true, &mut |_, _, _| {});
+    let a = train_ql(&cfg);
+    let b = train_ql(&cfg);
     assert_eq!(a.chosen, b.chosen);
     let first: f32 = a.stats.rows[..50]
         .iter()

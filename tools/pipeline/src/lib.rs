@@ -26,7 +26,7 @@ use floe_drive::{DriveConfig, DriveNode};
 use floe_policy::shield::ShieldParams;
 use floe_policy::{Policy, PolicyNode};
 use floe_sim::{ClockStep, Latency, SimClock, SimCore, SimNode, TickSink};
-use floe_slam::{SlamConfig, SlamNode};
+use floe_slam::{Slam, SlamConfig, SlamNode};
 use shared_types::{EpisodeStatus, Goal, LaserScan, Pose2D, WheelCommand, WheelTicks};
 use sim::geometry::Pose2;
 use sim::scenario::Scenario;
@@ -156,13 +156,14 @@ impl TickSink for Wiring<'_> {
 
 impl InProcessStack {
     pub fn new(scenario: Scenario, policy: Policy, options: StackOptions) -> Result<Self, String> {
-        let slam = SlamNode::new(
+        let slam = Slam::new(
             SlamConfig::default(),
             scenario.lidar,
             scenario.robot,
             scenario.start,
         )
         .map_err(|e| e.to_string())?;
+        let slam = SlamNode::new(slam);
         Ok(Self {
             scenario,
             policy,

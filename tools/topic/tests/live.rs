@@ -51,16 +51,6 @@ fn json_lines(o: &Output) -> Vec<Value> {
         .collect()
 }
 
-/// The four processes, realtime at 10 Hz, in a namespace of their own.
-fn start_stack(tag: &str) -> Processes {
-    let mut p = Processes::new(tag);
-    p.spawn("floe-drive", &[]);
-    p.spawn("floe-slam", &[]);
-    p.spawn("floe-policy", &["--policy", "dwa"]);
-    p.spawn("floe-sim", &["--max-sim-seconds", "300"]);
-    p
-}
-
 const STACK_TOPICS: [(&str, &str); 11] = [
     ("scan", "floe::LaserScan::v1"),
     ("wheel_ticks", "floe::WheelTicks::v1"),
@@ -77,7 +67,7 @@ const STACK_TOPICS: [(&str, &str); 11] = [
 
 #[test]
 fn inspector_against_a_running_stack() {
-    let stack = start_stack("inspect");
+    let stack = Processes::realtime_stack("inspect");
     let ns = stack.ns.clone();
     let ns = ns.as_str();
     let t = Duration::from_secs(60);

@@ -16,11 +16,7 @@ use clap::Parser;
 use floe_launch::{DEFAULT_LAUNCH, launch_file, supervisor};
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "floe launch",
-    version,
-    about = "Run a floe launch file under the supervisor"
-)]
+#[command(name = "floe launch", version, about = "Run a floe launch file under the supervisor")]
 struct Args {
     /// The launch file (TOML).
     #[arg(required_unless_present = "print_default")]
