@@ -1,5 +1,5 @@
 //! [`SimPublishers`]: the publishers of a tick's samples, as the [`TickSink`] a
-//! [`SimNode`](crate::SimNode) writes into (each sample filled in place in its loan), and
+//! [`SimNode`] writes into (each sample filled in place in its loan), and
 //! [`SimInputs`]: the wheel commands it waits for.
 //!
 //! ```no_run
