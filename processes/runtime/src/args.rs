@@ -122,6 +122,41 @@ pub fn unit_interval_f32(s: &str) -> Result<f32, String> {
     }
 }
 
+/// The shortest duration a flag accepts, seconds (a listener timeout under 1 us would
+/// block for good).
+pub const MIN_SECONDS: f64 = 1e-3;
+/// The longest duration a flag accepts, seconds (365 days).
+pub const MAX_SECONDS: f64 = 31_536_000.0;
+/// The slowest speed factor a flag accepts (a thousandth of real time).
+pub const MIN_SPEED: f64 = 1e-3;
+/// The fastest speed factor a flag accepts (a thousand times real time).
+pub const MAX_SPEED: f64 = 1e3;
+
+/// A duration in seconds, from [`MIN_SECONDS`] to [`MAX_SECONDS`] (fractions allowed).
+pub fn seconds(s: &str) -> Result<std::time::Duration, String> {
+    let v = number_in(s, MIN_SECONDS, MAX_SECONDS, "seconds")?;
+    Ok(std::time::Duration::from_secs_f64(v))
+}
+
+/// A speed factor (simulated or recorded seconds per wall second), from [`MIN_SPEED`] to
+/// [`MAX_SPEED`].
+pub fn speed_factor(s: &str) -> Result<f64, String> {
+    number_in(s, MIN_SPEED, MAX_SPEED, "times real time")
+}
+
+/// A finite number in `[min, max]`; the error names the range and its `unit`.
+pub fn number_in(s: &str, min: f64, max: f64, unit: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && (min..=max).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be from {min} to {max} {unit}, got {s}"))
+    }
+}
+
 /// A whole number >= 1.
 pub fn at_least_one(s: &str) -> Result<u64, String> {
     match s.trim().parse::<u64>() {
@@ -146,5 +181,14 @@ mod tests {
         assert!(unit_interval_f32("1.5").is_err() && unit_interval_f32("NaN").is_err());
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
+        assert_eq!(seconds("0.5"), Ok(std::time::Duration::from_millis(500)));
+        for bad in ["1e300", "1e-300", "0", "-1", "NaN", "inf", "31536001"] {
+            let e = seconds(bad).unwrap_err();
+            assert!(e.contains("0.001 to 31536000 seconds"), "{bad}: {e}");
+        }
+        assert_eq!(speed_factor("1000"), Ok(1000.0));
+        for bad in ["1e9", "1e-300", "0", "-1", "NaN"] {
+            assert!(speed_factor(bad).is_err(), "{bad}");
+        }
     }
 }
