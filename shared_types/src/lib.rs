@@ -66,11 +66,11 @@ pub use grid::{GRID_CELLS, GRID_H, GRID_W, LOG_ODDS_UNKNOWN, OccupancyGrid};
 pub use header::{Header, monotonic_ns};
 pub use policy::{ACTIONS, Action, TrajectoryOccupancy};
 pub use port::{
-    CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode, FloeNodeBuilder, Ipc,
-    LOG_LEVEL_ENV, Listener, LoanedSample, MIN_TIMED_WAIT, NodeCreateError, OpenError, PortCounts,
-    Publisher, RawSample, RawTap, ReadySample, ReceiveError, Sample, SendError, ServiceInfo,
-    Subscriber, TapOpenError, WaitError, WaitMode, WaitSet, WaitSetError, WaitSetGuard, Waiter,
-    Woken, cleanup_dead_nodes, floe_config,
+    Claim, ClaimError, CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode,
+    FloeNodeBuilder, Ipc, LOG_LEVEL_ENV, Listener, LoanedSample, MIN_TIMED_WAIT, NodeCreateError,
+    OpenError, PortCounts, Publisher, RawSample, RawTap, ReadySample, ReceiveError, Sample,
+    SendError, ServiceInfo, Subscriber, TapOpenError, WaitError, WaitMode, WaitSet, WaitSetError,
+    WaitSetGuard, Waiter, Woken, cleanup_dead_nodes, floe_config,
 };
 pub use pose::{Goal, Pose2D};
 pub use qos::{Qos, TAPS, qos};

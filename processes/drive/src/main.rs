@@ -35,6 +35,8 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let node = FloeNode::builder("floe-drive")
         .namespace(args.common.namespace()?)
         .create()?;
+    // One floe-drive per namespace: a second stack here is refused, not cross-wired.
+    let _claim = node.claim("floe-drive")?;
     // Subscribers before publishers: once our publishers exist, the sim may start.
     let ticks = node.subscriber::<WheelTicks>()?;
     let truth = node.subscriber_on::<Pose2D>(Topic::GroundTruth)?;

@@ -51,6 +51,8 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let node = FloeNode::builder("floe-policy")
         .namespace(args.common.namespace()?)
         .create()?;
+    // One floe-policy per namespace: a second stack here is refused, not cross-wired.
+    let _claim = node.claim("floe-policy")?;
     let scans = node.subscriber::<LaserScan>()?;
     let poses = node.subscriber_on::<Pose2D>(Topic::PoseEstimate)?;
     let occupancy = node.subscriber::<TrajectoryOccupancy>()?;

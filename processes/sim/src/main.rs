@@ -31,6 +31,8 @@ fn run(args: &SimArgs, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Re
     let node = FloeNode::builder("floe-sim")
         .namespace(args.common.namespace()?)
         .create()?;
+    // One floe-sim per namespace: a second stack here is refused, not cross-wired.
+    let _claim = node.claim("floe-sim")?;
     let inputs = SimInputs::open(&node, args.common.wait_mode())?;
     let mut ports = SimPublishers::open(&node)?;
     let stop = || shutdown.requested();

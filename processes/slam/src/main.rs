@@ -55,6 +55,8 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let node = FloeNode::builder("floe-slam")
         .namespace(args.common.namespace()?)
         .create()?;
+    // One floe-slam per namespace: a second stack here is refused, not cross-wired.
+    let _claim = node.claim("floe-slam")?;
     let scans = node.subscriber::<LaserScan>()?;
     let odoms = node.subscriber_on::<Pose2D>(Topic::Odom)?;
     let episodes = node.subscriber::<EpisodeStatus>()?;

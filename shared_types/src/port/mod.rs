@@ -45,6 +45,7 @@
 //! # }
 //! ```
 
+pub mod claim;
 pub mod config;
 pub mod discovery;
 pub mod listener;
@@ -54,6 +55,7 @@ pub mod subscriber;
 pub mod tap;
 pub mod waitset;
 
+pub use claim::{Claim, ClaimError};
 pub use config::{
     CleanupError, ConfigError, DeadNodeCleanup, LOG_LEVEL_ENV, cleanup_dead_nodes, floe_config,
 };

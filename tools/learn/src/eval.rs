@@ -123,6 +123,9 @@ pub enum ScenarioSel {
     Fixed {
         scenario: Box<Scenario>,
         shortest_m: f64,
+        /// What the processes are given as `--scenario`: the argument as typed, a file as an
+        /// absolute path (so `--ipc` runs the same world as in-process).
+        arg: String,
     },
     Random,
 }
@@ -136,28 +139,39 @@ impl ScenarioSel {
         let shortest_m = sim::path::shortest_path(&scenario)
             .ok_or_else(|| format!("scenario {s} has no feasible route from start to goal"))?
             .length_m as f64;
+        let path = std::path::Path::new(s);
+        let arg = match std::fs::canonicalize(path) {
+            Ok(abs) if path.is_file() && abs.to_str().is_some() => {
+                abs.to_string_lossy().into_owned()
+            }
+            _ => s.to_owned(),
+        };
         Ok(Self::Fixed {
             scenario: Box::new(scenario),
             shortest_m,
+            arg,
         })
     }
 
-    /// The world of episode `i` of a run seeded `seed`, its `--scenario` argument and its
-    /// shortest path.
-    pub fn world(&self, seed: u64, i: u32) -> (Scenario, String, f64) {
+    /// The world of episode `i` of a run seeded `seed`, its label in the report, its
+    /// `--scenario` argument for the processes and its shortest path.
+    pub fn world(&self, seed: u64, i: u32) -> (Scenario, String, String, f64) {
         match self {
             Self::Fixed {
                 scenario,
                 shortest_m,
-            } => {
-                let arg = scenario.name.clone();
-                (scenario.as_ref().clone(), arg, *shortest_m)
-            }
+                arg,
+            } => (
+                scenario.as_ref().clone(),
+                scenario.name.clone(),
+                arg.clone(),
+                *shortest_m,
+            ),
             Self::Random => {
                 let ws = seed.wrapping_add(i as u64);
                 let s = sim::random_world::generate(ws);
                 let len = sim::path::shortest_path(&s).map_or(f64::NAN, |p| p.length_m as f64);
-                (s, format!("random:{ws}"), len)
+                (s, format!("random:{ws}"), format!("random:{ws}"), len)
             }
         }
     }
@@ -198,6 +212,7 @@ pub fn run_in_process(
 pub fn run_ipc(
     bin_dir: &Path,
     world: &str,
+    scenario_arg: &str,
     shortest_m: f64,
     policy_arg: &str,
     seed: u64,
@@ -206,7 +221,7 @@ pub fn run_ipc(
     let context = |e: StackError| format!("{world} seed {seed} through the processes: {e}");
     let mut stack = Stack::builder("eval")
         .bin_dir(bin_dir)
-        .scenario(world)
+        .scenario(scenario_arg)
         .policy(policy_arg)
         .args(Node::Policy, (!shield).then_some("--no-shield"))
         .stderr(Stderr::Files)
@@ -319,9 +334,17 @@ pub fn evaluate_pair(
     let jobs = if cfg.ipc { 1 } else { cfg.jobs.clamp(1, 16) };
     let run_one = |i: u32| -> Result<EpisodeResult, String> {
         let seed = cfg.seed.wrapping_add(i as u64);
-        let (scenario, world, shortest) = sel.world(cfg.seed, i);
+        let (scenario, world, arg, shortest) = sel.world(cfg.seed, i);
         if cfg.ipc {
-            run_ipc(&cfg.bin_dir, &world, shortest, &pol.arg, seed, cfg.shield)
+            run_ipc(
+                &cfg.bin_dir,
+                &world,
+                &arg,
+                shortest,
+                &pol.arg,
+                seed,
+                cfg.shield,
+            )
         } else {
             run_in_process(&scenario, &world, shortest, &pol.policy, seed, cfg.shield)
         }
@@ -513,7 +536,7 @@ pub fn picture(
     rows: &[&Row],
     path: &Path,
 ) -> Result<(), String> {
-    let (scenario, _, _) = sel.world(cfg.seed, 0);
+    let (scenario, _, _, _) = sel.world(cfg.seed, 0);
     let mut pic = viz::Picture::of_scenario(&scenario, 80.0);
     if let Some(p) = sim::path::shortest_path(&scenario) {
         pic.dashed_path(&p.points, viz::Rgba::GREY, 1.5);

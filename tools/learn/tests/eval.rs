@@ -108,3 +108,57 @@ fn bad_input_is_one_clear_error() {
     .unwrap_err();
     assert!(e.contains("--episodes"), "{e}");
 }
+
+/// A scenario file runs the file's world through the processes too, also when its `name`
+/// is a built-in's: in-process and `--ipc` give the same episode, in the file's world.
+#[test]
+fn a_scenario_file_runs_the_same_world_through_the_processes() {
+    let bin_dir = floe_tests::bin("floe-sim").parent().unwrap().to_path_buf();
+    let dir = floe_tests::temp_dir("evalfile");
+    let file = dir.path().join("mine.toml");
+    // Named like a built-in on purpose; a 6 m x 4 m room the built-in is not.
+    std::fs::write(
+        &file,
+        "name = \"paper-case1\"\n[world]\nsize = [6.0, 4.0]\n[start]\nposition = [1.0, 2.0]\n\
+         yaw_deg = 0.0\n[goal]\nposition = [5.0, 2.0]\n[[obstacle]]\ncenter = [3.0, 2.0]\n\
+         size = [0.6, 0.6]\n[episode]\nmax_sim_seconds = 8.0\n",
+    )
+    .unwrap();
+    let cfg = |ipc: bool, sub: &str| EvalConfig {
+        scenarios: vec![file.to_string_lossy().into_owned()],
+        policies: vec!["dwa".into()],
+        episodes: 1,
+        seed: 5,
+        out: dir.path().join(sub),
+        ipc,
+        shield: true,
+        jobs: 1,
+        bin_dir: bin_dir.clone(),
+        quiet: true,
+    };
+    let a = run(&cfg(false, "inproc")).unwrap();
+    let b = run(&cfg(true, "ipc")).unwrap();
+    let (x, y) = (&a[0].results[0], &b[0].results[0]);
+    assert_eq!(
+        (&x.outcome, x.ticks, x.path_length_m),
+        (&y.outcome, y.ticks, y.path_length_m)
+    );
+    assert_eq!(x.trajectory.last(), y.trajectory.last());
+    // and it is the file's world: from its start (the built-in starts at (1, 1)), every
+    // position inside the 6 m x 4 m room
+    for t in [&x.trajectory, &y.trajectory] {
+        assert!(
+            (t[0].x - 1.0).abs() < 1e-6 && (t[0].y - 2.0).abs() < 1e-6,
+            "{:?}",
+            t[0]
+        );
+    }
+    for p in x.trajectory.iter().chain(&y.trajectory) {
+        assert!(p.x > 0.0 && p.x < 6.0 && p.y > 0.0 && p.y < 4.0, "{p:?}");
+    }
+    assert!(
+        y.trajectory.len() > 10,
+        "the episode ran: {} poses",
+        y.trajectory.len()
+    );
+}
