@@ -177,3 +177,33 @@ fn bad_flags_and_names_are_refused() {
     refused(&["up", "--speed", "0", "--headless"], &["--speed"]);
     refused(&["no-such-command"], &["no-such-command"]);
 }
+
+/// Every duration, interval and speed flag is read by one bounded parser: absurd, negative
+/// and non-numbers are refused with the flag and its range, and nothing panics.
+#[test]
+fn durations_intervals_and_speeds_out_of_range_are_refused_with_their_range() {
+    let ns = unique_ns("ranges");
+    let ns = ns.as_str();
+    let cases: &[&[&str]] = &[
+        &["sim", "--ns", ns, "--ready-timeout", "1e300"],
+        &["sim", "--ns", ns, "--stall-timeout", "NaN"],
+        &["sim", "--ns", ns, "--speed", "1e-300"],
+        &["sim", "--ns", ns, "--speed", "1e9"],
+        &["sim", "--ns", ns, "--speed", "-1"],
+        &["topic", "--ns", ns, "hz", "scan", "--interval", "1e300"],
+        &["topic", "--ns", ns, "delay", "scan", "--interval", "-2"],
+        &["topic", "--ns", ns, "echo", "scan", "--duration", "1e300"],
+        &["topic", "--ns", ns, "echo", "scan", "--poll-ms", "1e300"],
+        &["topic", "--ns", ns, "list", "--rate", "--rate-window", "inf"],
+        &["map", "--ns", ns, "--timeout", "1e300"],
+        &["map", "--ns", ns, "--interval", "-0.5"],
+        &["estop", "on", "--ns", ns, "--hold", "1e300"],
+    ];
+    for args in cases {
+        let flag = args.iter().rev().nth(1).unwrap();
+        let (code, out, err) = Processes::run_to_end("floe", args, &[]);
+        assert_eq!(code, Some(2), "{args:?}: exit {code:?}\nstdout {out}\nstderr {err}");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert!(err.contains(flag) && err.contains("must be from"), "{args:?}: {err}");
+    }
+}

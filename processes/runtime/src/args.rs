@@ -134,8 +134,17 @@ pub const MAX_SPEED: f64 = 1e3;
 
 /// A duration in seconds, from [`MIN_SECONDS`] to [`MAX_SECONDS`] (fractions allowed).
 pub fn seconds(s: &str) -> Result<std::time::Duration, String> {
-    let v = number_in(s, MIN_SECONDS, MAX_SECONDS, "seconds")?;
-    Ok(std::time::Duration::from_secs_f64(v))
+    Ok(std::time::Duration::from_secs_f64(seconds_f64(s)?))
+}
+
+/// [`seconds`] as a number of seconds, for flags kept as `f64`.
+pub fn seconds_f64(s: &str) -> Result<f64, String> {
+    number_in(s, MIN_SECONDS, MAX_SECONDS, "seconds")
+}
+
+/// A period in milliseconds, from 0.01 ms to a minute.
+pub fn milliseconds(s: &str) -> Result<f64, String> {
+    number_in(s, 0.01, 60_000.0, "milliseconds")
 }
 
 /// A speed factor (simulated or recorded seconds per wall second), from [`MIN_SPEED`] to

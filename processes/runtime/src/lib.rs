@@ -28,7 +28,8 @@ mod stamp;
 
 pub use args::{
     MAX_SECONDS, MAX_SPEED, MIN_SECONDS, MIN_SPEED, NamespaceArg, ProcessArgs, at_least_one,
-    number_in, positive_f32, positive_f64, seconds, speed_factor, unit_interval_f32,
+    milliseconds, number_in, positive_f32, positive_f64, seconds, seconds_f64, speed_factor,
+    unit_interval_f32,
 };
 pub use clock::{ClockMode, UnknownClockMode};
 pub use file_error::{FileError, line_col};

@@ -7,12 +7,18 @@
 //! let args = SimArgs::try_parse_from(["floe-sim", "--clock", "lockstep", "--seed", "4"]).unwrap();
 //! assert_eq!((args.seed, args.episodes), (4, 1));
 //! assert!(SimArgs::try_parse_from(["floe-sim", "--speed", "0"]).is_err());
+//! for huge in [["--speed", "1e9"], ["--ready-timeout", "1e300"], ["--stall-timeout", "NaN"]] {
+//!     let e = SimArgs::try_parse_from(["floe-sim", huge[0], huge[1]]).unwrap_err();
+//!     assert!(e.to_string().contains("must be from"), "{e}");
+//! }
+//! let e = SimArgs::try_parse_from(["floe-sim", "--speed", "-1"]).unwrap_err();
+//! assert!(e.to_string().contains("must be from 0.001 to 1000"), "{e}");
 //! ```
 
 use std::time::Duration;
 
 use clap::Parser;
-use floe_runtime::{ClockMode, ProcessArgs, positive_f32, positive_f64};
+use floe_runtime::{ClockMode, ProcessArgs, positive_f32, seconds_f64, speed_factor};
 use sim::scenario::Scenario;
 
 use crate::{SimClock, SimCore};
@@ -29,8 +35,8 @@ pub struct SimArgs {
     /// realtime (wall clock times --speed) or lockstep (deterministic).
     #[arg(long, default_value = "realtime")]
     pub clock: ClockMode,
-    /// Realtime speed factor (simulated seconds per wall second).
-    #[arg(long, default_value_t = 1.0, value_parser = positive_f64)]
+    /// Realtime speed factor (simulated seconds per wall second, 0.001 to 1000).
+    #[arg(long, default_value_t = 1.0, value_parser = speed_factor)]
     pub speed: f64,
     /// Episodes to run back to back.
     #[arg(long, default_value_t = 1)]
@@ -39,13 +45,13 @@ pub struct SimArgs {
     #[arg(long, value_parser = positive_f32)]
     pub max_sim_seconds: Option<f32>,
     /// Seconds to wait for floe-drive, floe-slam and floe-policy to open their ports.
-    #[arg(long, default_value_t = 30.0, value_parser = positive_f64)]
+    #[arg(long, default_value_t = 30.0, value_parser = seconds_f64)]
     pub ready_timeout: f64,
     /// Start at once, without waiting for the other processes.
     #[arg(long)]
     pub no_wait_ready: bool,
     /// Lockstep: give up when no wheel command arrives for this many wall seconds.
-    #[arg(long, default_value_t = 10.0, value_parser = positive_f64)]
+    #[arg(long, default_value_t = 10.0, value_parser = seconds_f64)]
     pub stall_timeout: f64,
     /// Stop after this many ticks in all (summed over episodes; the episode then under way
     /// is reported as it stands). For soak runs.
@@ -89,7 +95,7 @@ impl SimArgs {
     }
 }
 
-/// A flag's seconds as a duration (flags are positive and finite; capped at ~31 years).
+/// A flag's seconds as a duration (the flags' parser bounds them).
 fn seconds(s: f64) -> Duration {
-    Duration::from_secs_f64(s.min(1e9))
+    Duration::from_secs_f64(s.clamp(floe_runtime::MIN_SECONDS, floe_runtime::MAX_SECONDS))
 }

@@ -61,7 +61,7 @@ pub struct Args {
     #[arg(long, default_value_t = 96)]
     pub cols: usize,
     /// Seconds between text frames.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
     pub interval: f64,
     /// Colour the text view (default: when stdout is a terminal).
     #[arg(long)]
@@ -70,7 +70,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "pose-estimate")]
     pub pose: PoseSource,
     /// Seconds to wait for the grid and the pose.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
     pub timeout: f64,
     /// With -o: print what was drawn as JSON on stdout.
     #[arg(long)]

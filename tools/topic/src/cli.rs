@@ -44,10 +44,10 @@ pub struct TapOpts {
     #[arg(long)]
     pub wait: bool,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Poll period of the tap, milliseconds.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = floe_runtime::milliseconds, allow_negative_numbers = true)]
     pub poll_ms: f64,
 }
 
@@ -60,7 +60,7 @@ pub struct StatOpts {
     #[arg(long, default_value_t = 100)]
     pub window: usize,
     /// Seconds between reports.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
     pub interval: f64,
     /// One JSON object per report.
     #[arg(long)]
@@ -79,7 +79,7 @@ pub enum Command {
         #[arg(long)]
         rate: bool,
         /// Seconds to measure rates over.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
         rate_window: f64,
         /// JSON array instead of a table.
         #[arg(long)]

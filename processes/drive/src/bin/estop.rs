@@ -25,7 +25,7 @@ struct Args {
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
     /// Keep the publisher up this long so late subscribers get it too, seconds.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
     hold: f64,
 }
 
