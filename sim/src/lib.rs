@@ -29,6 +29,7 @@ pub mod episode;
 pub mod geometry;
 pub mod kinematics;
 pub mod lidar;
+pub mod limits;
 pub mod noise;
 pub mod observation;
 pub mod path;

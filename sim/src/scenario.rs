@@ -29,6 +29,7 @@ use toml::Spanned;
 
 use crate::geometry::{Pose2, Rect, Vec2};
 use crate::lidar::LidarParams;
+use crate::limits::{Limit, LimitError, MAX_EPISODE_TICKS, check_lidar, check_robot};
 use crate::robot::RobotParams;
 
 /// What an obstacle stands for (drawing only; all are solid rectangles).
@@ -251,23 +252,25 @@ impl Checker<'_> {
         }
     }
 
-    fn non_negative(
+    /// The value within `limit`, reported under `field`.
+    fn within(
         &self,
         span: &std::ops::Range<usize>,
+        limit: Limit,
         field: impl Fn() -> String,
         value: f32,
     ) -> Result<(), ScenarioError> {
-        self.finite(span, &field, &[value])?;
-        if value >= 0.0 {
+        if limit.contains(value) {
             Ok(())
         } else {
-            Err(self.at(
-                span.clone(),
-                field(),
-                format!("must not be negative, got {value}"),
-            ))
+            Err(self.limit(span, field(), &limit.error_as(limit.field, value)))
         }
     }
+
+    fn limit(&self, span: &std::ops::Range<usize>, field: String, e: &LimitError) -> ScenarioError {
+        self.at(span.clone(), field, e.requirement())
+    }
+
 }
 
 fn inside(p: Vec2, width: f32, height: f32) -> bool {
@@ -297,74 +300,48 @@ impl Scenario {
         if let Some(r) = raw.robot {
             let span = r.span();
             let r = r.into_inner();
-            if let Some(v) = r.payload_kg {
-                c.non_negative(&span, || "robot.payload_kg".into(), v)?;
-                robot.payload_kg = v;
-            }
-            if let Some(v) = r.slip_std {
-                c.non_negative(&span, || "robot.slip_std".into(), v)?;
-                robot.slip_std = v;
-            }
-            if let Some(v) = r.max_wheel_speed {
-                c.positive(&span, || "robot.max_wheel_speed".into(), &[v])?;
-                robot.max_wheel_speed = v;
-            }
-            if let Some(v) = r.max_wheel_accel {
-                c.positive(&span, || "robot.max_wheel_accel".into(), &[v])?;
-                robot.max_wheel_accel = v;
-            }
-            if let Some(v) = r.wheel_time_constant {
-                c.non_negative(&span, || "robot.wheel_time_constant".into(), v)?;
-                robot.wheel_time_constant = v;
-            }
+            let set = |v: Option<f32>, to: &mut f32| *to = v.unwrap_or(*to);
+            set(r.payload_kg, &mut robot.payload_kg);
+            set(r.slip_std, &mut robot.slip_std);
+            set(r.max_wheel_speed, &mut robot.max_wheel_speed);
+            set(r.max_wheel_accel, &mut robot.max_wheel_accel);
+            set(r.wheel_time_constant, &mut robot.wheel_time_constant);
+            check_robot(&robot).map_err(|e| c.limit(&span, e.field.into(), &e))?;
         }
 
         let mut lidar = LidarParams::default();
         if let Some(l) = raw.lidar {
             let span = l.span();
             let l = l.into_inner();
-            if let Some(v) = l.range_min {
-                c.positive(&span, || "lidar.range_min".into(), &[v])?;
-                lidar.range_min = v;
-            }
-            if let Some(v) = l.range_max {
-                c.positive(&span, || "lidar.range_max".into(), &[v])?;
-                lidar.range_max = v;
-            }
-            if let Some(v) = l.noise_std {
-                c.non_negative(&span, || "lidar.noise_std".into(), v)?;
-                lidar.noise_std = v;
-            }
-            if lidar.range_min >= lidar.range_max {
-                return Err(c.at(
-                    span,
-                    "lidar.range_min".into(),
-                    format!(
-                        "must be below range_max ({} >= {})",
-                        lidar.range_min, lidar.range_max
-                    ),
-                ));
-            }
+            lidar.range_min = l.range_min.unwrap_or(lidar.range_min);
+            lidar.range_max = l.range_max.unwrap_or(lidar.range_max);
+            lidar.noise_std = l.noise_std.unwrap_or(lidar.noise_std);
+            check_lidar(&lidar).map_err(|e| c.limit(&span, e.field.into(), &e))?;
         }
 
         let (mut dt, mut max_sim_seconds) = (0.1f32, 300.0f32);
         if let Some(e) = raw.episode {
             let span = e.span();
             let e = e.into_inner();
-            if let Some(v) = e.dt {
-                c.positive(&span, || "episode.dt".into(), &[v])?;
-                if v > 1.0 {
-                    return Err(c.at(
-                        span,
-                        "episode.dt".into(),
-                        format!("must be at most 1 s, got {v}"),
-                    ));
-                }
-                dt = v;
-            }
-            if let Some(v) = e.max_sim_seconds {
-                c.positive(&span, || "episode.max_sim_seconds".into(), &[v])?;
-                max_sim_seconds = v;
+            dt = e.dt.unwrap_or(dt);
+            max_sim_seconds = e.max_sim_seconds.unwrap_or(max_sim_seconds);
+            c.within(&span, Limit::EPISODE_DT, || "episode.dt".into(), dt)?;
+            let l = Limit::EPISODE_MAX_SIM_SECONDS;
+            c.within(
+                &span,
+                l,
+                || "episode.max_sim_seconds".into(),
+                max_sim_seconds,
+            )?;
+            let ticks = (max_sim_seconds / dt).ceil() as u64;
+            if ticks > MAX_EPISODE_TICKS {
+                return Err(c.at(
+                    span,
+                    "episode.max_sim_seconds".into(),
+                    format!(
+                        "{max_sim_seconds} s at dt {dt} s is {ticks} ticks; at most {MAX_EPISODE_TICKS} ticks an episode"
+                    ),
+                ));
             }
         }
 
@@ -375,6 +352,26 @@ impl Scenario {
             c.finite(&span, || format!("obstacle[{i}].center"), &o.center)?;
             c.positive(&span, || format!("obstacle[{i}].size"), &o.size)?;
             c.finite(&span, || format!("obstacle[{i}].yaw_deg"), &[o.yaw_deg])?;
+            if !(0.0..=width).contains(&o.center[0]) || !(0.0..=height).contains(&o.center[1]) {
+                return Err(c.at(
+                    span,
+                    format!("obstacle[{i}].center"),
+                    format!(
+                        "{:?} is outside the world (0..{width}, 0..{height})",
+                        o.center
+                    ),
+                ));
+            }
+            if o.size[0] > 2.0 * width.max(height) || o.size[1] > 2.0 * width.max(height) {
+                return Err(c.at(
+                    span,
+                    format!("obstacle[{i}].size"),
+                    format!(
+                        "{:?} is larger than twice the world ({width} x {height})",
+                        o.size
+                    ),
+                ));
+            }
             obstacles.push(Obstacle {
                 kind: o.kind,
                 rect: Rect {
@@ -389,15 +386,18 @@ impl Scenario {
         for (i, p) in raw.person.into_iter().enumerate() {
             let span = p.span();
             let p = p.into_inner();
-            c.positive(&span, || format!("person[{i}].radius"), &[p.radius])?;
-            c.non_negative(&span, || format!("person[{i}].speed"), p.speed)?;
-            if p.speed > 3.0 {
-                return Err(c.at(
-                    span,
-                    format!("person[{i}].speed"),
-                    format!("must be at most 3 m/s, got {}", p.speed),
-                ));
-            }
+            c.within(
+                &span,
+                Limit::PERSON_RADIUS,
+                || format!("person[{i}].radius"),
+                p.radius,
+            )?;
+            c.within(
+                &span,
+                Limit::PERSON_SPEED,
+                || format!("person[{i}].speed"),
+                p.speed,
+            )?;
             if p.route.is_empty() {
                 return Err(c.at(
                     span,
@@ -446,7 +446,8 @@ impl Scenario {
         let goal_span = raw.goal.span();
         let goal = raw.goal.into_inner();
         c.finite(&goal_span, || "goal.position".into(), &goal.position)?;
-        c.positive(&goal_span, || "goal.tolerance".into(), &[goal.tolerance])?;
+        let l = Limit::GOAL_TOLERANCE;
+        c.within(&goal_span, l, || "goal.tolerance".into(), goal.tolerance)?;
         let goal_p = Vec2::from(goal.position);
 
         let scenario = Scenario {
@@ -502,6 +503,25 @@ impl Scenario {
                 goal_span,
                 "goal.position".into(),
                 format!("{:?} is inside obstacle[{i}]", goal.position),
+            ));
+        }
+        if start_pose.distance_to(goal_p) <= goal.tolerance {
+            return Err(c.at(
+                goal_span,
+                "goal.position".into(),
+                format!(
+                    "{:?} is within the goal tolerance ({} m) of the start: the episode would end before it begins",
+                    goal.position, goal.tolerance
+                ),
+            ));
+        }
+        if let Some(i) = scenario.person_on_start() {
+            return Err(c.at(
+                start_span,
+                "start.position".into(),
+                format!(
+                    "person[{i}] starts on the robot (their first position overlaps its footprint)"
+                ),
             ));
         }
         Ok(scenario)
@@ -567,6 +587,23 @@ impl Scenario {
             return Some("across the world's edge".into());
         }
         None
+    }
+
+    /// The first person with a fixed start (`start_phase`) whose starting position overlaps
+    /// the robot's footprint at the start. (A person without one starts at a random point of
+    /// the route each episode.)
+    pub fn person_on_start(&self) -> Option<usize> {
+        let body = Rect {
+            center: self.start.position(),
+            size: Vec2::new(self.robot.length, self.robot.width),
+            yaw: self.start.theta,
+        };
+        self.people.iter().position(|p| {
+            p.start_phase.is_some_and(|phase| {
+                let at = crate::people::Walker::new(p, phase).position();
+                crate::collision::rect_disc_distance(&body, at, p.radius) == 0.0
+            })
+        })
     }
 
     /// The straight-line distance from start to goal.

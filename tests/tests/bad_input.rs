@@ -73,6 +73,43 @@ fn malformed_scenario_files_are_refused_by_every_command() {
             "name = \"x\"\n[world]\nsize = [5.0, nan]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n",
             "world.size",
         ),
+        // One table of limits for the reader and the processes: what one refuses, all do.
+        (
+            "far-lidar.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[lidar]\nrange_max = 3e38\n",
+            "must be from 0 (exclusive) to 1000 m",
+        ),
+        // Every accepted episode ends: a bounded dt and length.
+        (
+            "tiny-dt.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[episode]\ndt = 1e-30\n",
+            "episode.dt",
+        ),
+        (
+            "endless.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[episode]\ndt = 0.001\nmax_sim_seconds = 80000.0\n",
+            "ticks an episode",
+        ),
+        (
+            "far-obstacle.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[[obstacle]]\ncenter = [900.0, 1.0]\nsize = [1900.0, 1.0]\n",
+            "obstacle[0].center",
+        ),
+        (
+            "person-on-start.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [4.0, 4.0]\n[[person]]\nroute = [[1.1, 1.0], [1.1, 4.0]]\nspeed = 0.5\nstart_phase = 0.0\n",
+            "person[0] starts on the robot",
+        ),
+        (
+            "start-is-goal.toml",
+            "name = \"x\"\n[world]\nsize = [5.0, 5.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [1.0, 1.0]\n",
+            "within the goal tolerance",
+        ),
+        (
+            "huge-tolerance.toml",
+            "name = \"x\"\n[world]\nsize = [50.0, 50.0]\n[start]\nposition = [1.0, 1.0]\n[goal]\nposition = [40.0, 40.0]\ntolerance = 100.0\n",
+            "goal.tolerance",
+        ),
     ];
     let ns = unique_ns("scn");
     for (file, text, needle) in cases {
@@ -81,6 +118,7 @@ fn malformed_scenario_files_are_refused_by_every_command() {
         let path = f.to_str().unwrap();
         refused(&["scenario", "check", path], &[file, needle]);
         refused(&["sim", "--ns", &ns, "--scenario", path], &[file, needle]);
+        refused(&["slam", "--ns", &ns, "--scenario", path], &[file, needle]);
         refused(
             &["up", "--headless", "--ns", &ns, "--scenario", path],
             &[file, needle],
@@ -194,7 +232,15 @@ fn durations_intervals_and_speeds_out_of_range_are_refused_with_their_range() {
         &["topic", "--ns", ns, "delay", "scan", "--interval", "-2"],
         &["topic", "--ns", ns, "echo", "scan", "--duration", "1e300"],
         &["topic", "--ns", ns, "echo", "scan", "--poll-ms", "1e300"],
-        &["topic", "--ns", ns, "list", "--rate", "--rate-window", "inf"],
+        &[
+            "topic",
+            "--ns",
+            ns,
+            "list",
+            "--rate",
+            "--rate-window",
+            "inf",
+        ],
         &["map", "--ns", ns, "--timeout", "1e300"],
         &["map", "--ns", ns, "--interval", "-0.5"],
         &["estop", "on", "--ns", ns, "--hold", "1e300"],
@@ -202,8 +248,15 @@ fn durations_intervals_and_speeds_out_of_range_are_refused_with_their_range() {
     for args in cases {
         let flag = args.iter().rev().nth(1).unwrap();
         let (code, out, err) = Processes::run_to_end("floe", args, &[]);
-        assert_eq!(code, Some(2), "{args:?}: exit {code:?}\nstdout {out}\nstderr {err}");
+        assert_eq!(
+            code,
+            Some(2),
+            "{args:?}: exit {code:?}\nstdout {out}\nstderr {err}"
+        );
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-        assert!(err.contains(flag) && err.contains("must be from"), "{args:?}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("must be from"),
+            "{args:?}: {err}"
+        );
     }
 }

@@ -155,6 +155,15 @@ pub struct ConfigError {
     pub message: String,
 }
 
+impl ConfigError {
+    fn from_limit(e: sim::limits::LimitError) -> Self {
+        Self {
+            field: e.field,
+            message: e.requirement(),
+        }
+    }
+}
+
 impl std::fmt::Display for ConfigError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "invalid SLAM setting `{}`: {}", self.field, self.message)
@@ -242,24 +251,13 @@ impl SlamConfig {
     }
 }
 
+/// The sensor and robot checks of the scenario reader, so both accept the same values.
 fn validate_lidar(l: &LidarParams) -> Result<(), ConfigError> {
-    check("lidar.range_min", l.range_min, 0.0, 100.0, " m")?;
-    check("lidar.range_max", l.range_max, 0.0, 1000.0, " m")?;
-    if l.range_max <= l.range_min {
-        return Err(ConfigError {
-            field: "lidar.range_max",
-            message: format!(
-                "must exceed range_min ({}), got {}",
-                l.range_min, l.range_max
-            ),
-        });
-    }
-    Ok(())
+    sim::limits::check_lidar(l).map_err(ConfigError::from_limit)
 }
 
 fn validate_robot(r: &RobotParams) -> Result<(), ConfigError> {
-    check("robot.length", r.length, 0.01, 10.0, " m")?;
-    check("robot.width", r.width, 0.01, 10.0, " m")
+    sim::limits::check_robot(r).map_err(ConfigError::from_limit)
 }
 
 /// Whether a pose estimate can be mapped with.
