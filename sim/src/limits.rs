@@ -184,6 +184,9 @@ mod tests {
             ..LidarParams::default()
         };
         let e = check_lidar(&inverted).unwrap_err().to_string();
-        assert!(e.contains("lidar.range_max must be from 5 (exclusive)"), "{e}");
+        assert!(
+            e.contains("lidar.range_max must be from 5 (exclusive)"),
+            "{e}"
+        );
     }
 }

@@ -270,7 +270,6 @@ impl Checker<'_> {
     fn limit(&self, span: &std::ops::Range<usize>, field: String, e: &LimitError) -> ScenarioError {
         self.at(span.clone(), field, e.requirement())
     }
-
 }
 
 fn inside(p: Vec2, width: f32, height: f32) -> bool {

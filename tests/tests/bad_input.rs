@@ -260,3 +260,41 @@ fn durations_intervals_and_speeds_out_of_range_are_refused_with_their_range() {
         );
     }
 }
+
+/// Output that cannot be written (a full device) is an error line and a failure, not a
+/// silent success; a reader that goes away (`| head`) is no error.
+#[test]
+fn output_to_a_full_device_fails_with_one_line() {
+    let ns = unique_ns("full");
+    let cases: &[&[&str]] = &[
+        &["scenario", "print", "paper-case1"],
+        &["scenario", "list"],
+        &["scenario", "check", "paper-case1", "--json"],
+        &["--version"],
+        &["topic", "--ns", &ns, "list", "--json"],
+    ];
+    for args in cases {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let out = std::process::Command::new(floe_tests::bin("floe"))
+            .args(*args)
+            .stdout(full)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{args:?}: {err}");
+        assert!(lines[0].contains("cannot write the output"), "{args:?}: {err}");
+    }
+    // a closed pipe ends the output quietly
+    let mut child = std::process::Command::new(floe_tests::bin("floe"))
+        .args(["scenario", "list"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{:?}", String::from_utf8_lossy(&out.stderr));
+}

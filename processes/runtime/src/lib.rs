@@ -23,6 +23,7 @@ mod args;
 mod clock;
 mod file_error;
 mod main_fn;
+pub mod output;
 mod shutdown;
 mod stamp;
 

@@ -41,7 +41,7 @@ pub fn process_main(
     {
         eprintln!("{name}: error: cannot write {}: {e}", path.display());
     }
-    match result {
+    match result.and_then(|()| output_written()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{name}: error: {e:#}");
@@ -50,12 +50,19 @@ pub fn process_main(
     }
 }
 
+/// Whether everything written to stdout reached it ([`crate::output::finish`]).
+fn output_written() -> anyhow::Result<()> {
+    crate::output::finish().map_err(|e| anyhow::anyhow!("cannot write the output: {e}"))
+}
+
 /// The `main` of a floe tool that runs until done or interrupted (`floe record`, `floe
 /// replay`, `floe map`): installs the SIGINT/SIGTERM handler, runs the tool, and prints an
-/// error as one line `name: error: ...` with a failure status.
+/// error as one line `name: error: ...` with a failure status; so does output that did not
+/// reach stdout ([`crate::output`]).
 pub fn tool_main(name: &str, run: impl FnOnce(&Shutdown) -> anyhow::Result<ExitCode>) -> ExitCode {
     let shutdown = Shutdown::install();
-    run(&shutdown).unwrap_or_else(|e| {
+    let result = run(&shutdown).and_then(|code| output_written().map(|()| code));
+    result.unwrap_or_else(|e| {
         eprintln!("{name}: error: {e:#}");
         ExitCode::FAILURE
     })

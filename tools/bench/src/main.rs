@@ -64,14 +64,18 @@ fn main() -> ExitCode {
     let table = report::render(&report);
     if args.json {
         eprint!("\n{table}");
-        println!("{json}");
+        floe_runtime::say!("{json}");
     } else {
-        print!("{table}");
+        floe_runtime::output::print(&table);
     }
     if let Some(path) = &args.out
         && let Err(e) = std::fs::write(path, json + "\n")
     {
         eprintln!("floe-bench: error: cannot write {}: {e}", path.display());
+        return ExitCode::FAILURE;
+    }
+    if let Err(e) = floe_runtime::output::finish() {
+        eprintln!("floe-bench: error: cannot write the output: {e}");
         return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS

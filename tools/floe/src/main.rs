@@ -1,15 +1,21 @@
 //! `floe`: runs `floe-<sub>` binaries found next to itself or on PATH.
 
-/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($t)*);
-    }};
-}
-
+use std::io::Write as _;
 use std::os::unix::process::CommandExt;
 use std::process::ExitCode;
+
+/// Prints `text`: a closed reader (`floe --help | head`) ends it quietly, any other write
+/// error (`> /dev/full`) is reported with a failure status.
+fn say(text: &str) -> ExitCode {
+    match writeln!(std::io::stdout().lock(), "{text}") {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("floe: error: cannot write the output: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
 
 fn main() -> ExitCode {
     let mut args = std::env::args_os().skip(1);
@@ -22,13 +28,9 @@ fn main() -> ExitCode {
     let sub = sub.to_string_lossy().into_owned();
     match sub.as_str() {
         "-h" | "--help" | "help" => {
-            say!("{}", floe::help_text(&floe::installed_subcommands(&dirs)));
-            return ExitCode::SUCCESS;
+            return say(&floe::help_text(&floe::installed_subcommands(&dirs)));
         }
-        "-V" | "--version" => {
-            say!("floe {}", env!("CARGO_PKG_VERSION"));
-            return ExitCode::SUCCESS;
-        }
+        "-V" | "--version" => return say(&format!("floe {}", env!("CARGO_PKG_VERSION"))),
         _ => {}
     }
     let Some(bin) = floe::find_subcommand(&sub, &dirs) else {

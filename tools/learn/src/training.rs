@@ -11,7 +11,6 @@
 //! );
 //! ```
 
-use std::io::Write as _;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -334,7 +333,7 @@ impl Run<'_> {
             };
             let v = serde_json::to_value(&summary).map_err(TrainError::Summary)?;
             // A closed stdout (`| head`) ends the run quietly.
-            let _ = writeln!(std::io::stdout().lock(), "{v}");
+            floe_runtime::say!("{v}");
         }
         Ok(())
     }

@@ -1,15 +1,9 @@
 //! `floe-scenario` (run as `floe scenario`): list, check, show and print scenarios.
 
-/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($t)*);
-    }};
-}
-
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+use floe_runtime::say;
 
 use clap::{Parser, Subcommand};
 
@@ -64,7 +58,14 @@ fn fail(e: impl std::fmt::Display) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let code = run(Cli::parse());
+    match floe_runtime::output::finish() {
+        Ok(()) => code,
+        Err(e) => fail(format!("cannot write the output: {e}")),
+    }
+}
+
+fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::List { json } => {
             let rows = floe_scenario::list();
@@ -107,10 +108,7 @@ fn main() -> ExitCode {
         },
         Command::Print { name } => match floe_scenario::print(&name) {
             Ok(t) => {
-                {
-                    use std::io::Write as _;
-                    let _ = write!(std::io::stdout().lock(), "{t}");
-                }
+                floe_runtime::output::print(&t);
                 ExitCode::SUCCESS
             }
             Err(e) => fail(e),

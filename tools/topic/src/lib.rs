@@ -29,19 +29,20 @@ pub mod tap;
 
 use std::io::Write;
 
-/// Writes `s` and a newline to stdout and flushes; `false` once stdout is gone (a closed
-/// pipe, e.g. `| head`), which ends the command quietly instead of panicking.
+/// Writes `s` and a newline to stdout and flushes; `false` once stdout is gone, which ends
+/// the command: quietly for a closed pipe (`| head`), with an error at exit for anything
+/// else (a full disk: [`floe_runtime::output::finish`]).
 pub fn out_line(s: &str) -> bool {
     let stdout = std::io::stdout();
     let mut lock = stdout.lock();
-    writeln!(lock, "{s}").and_then(|()| lock.flush()).is_ok()
+    floe_runtime::output::keep(writeln!(lock, "{s}").and_then(|()| lock.flush()))
 }
 
 /// Like [`out_line`], without the newline.
 pub fn out(s: &str) -> bool {
     let stdout = std::io::stdout();
     let mut lock = stdout.lock();
-    write!(lock, "{s}").and_then(|()| lock.flush()).is_ok()
+    floe_runtime::output::keep(write!(lock, "{s}").and_then(|()| lock.flush()))
 }
 
 /// Puts the calling process's main thread into the idle scheduling class (`SCHED_IDLE` on

@@ -63,10 +63,12 @@ fn main() -> ExitCode {
         Command::Delay(o) => report::stat(&node, ns, &o, StatKind::Delay, &shutdown),
         Command::Bw(o) => report::stat(&node, ns, &o, StatKind::Bw, &shutdown),
     };
+    let written = floe_runtime::output::finish();
     match result {
+        Err(e) => fail(e),
+        Ok(_) if let Err(e) = written => fail(format!("cannot write the output: {e}")),
         Ok(Ending::Finished) => ExitCode::SUCCESS,
         Ok(Ending::Interrupted) => ExitCode::from(130),
-        Err(e) => fail(e),
     }
 }
 

@@ -87,10 +87,14 @@ fn main() -> ExitCode {
     match run(&cfg) {
         Ok(rows) => {
             if args.json {
-                println!("{}", serde_json::to_string(&rows).unwrap_or_default());
+                floe_runtime::say!("{}", serde_json::to_string(&rows).unwrap_or_default());
             }
             if !args.quiet {
                 eprintln!("wrote {}", cfg.out.join("report.md").display());
+            }
+            if let Err(e) = floe_runtime::output::finish() {
+                eprintln!("floe-eval: error: cannot write the output: {e}");
+                return ExitCode::FAILURE;
             }
             ExitCode::SUCCESS
         }

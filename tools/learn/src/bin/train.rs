@@ -21,7 +21,11 @@ fn main() -> ExitCode {
             }
         });
     }
-    match floe_learn::training::run(&args, &stop) {
+    let result = floe_learn::training::run(&args, &stop).map_err(|e| e.to_string());
+    let result = result.and_then(|()| {
+        floe_runtime::output::finish().map_err(|e| format!("cannot write the output: {e}"))
+    });
+    match result {
         Ok(()) if stop.load(Ordering::SeqCst) => ExitCode::from(130),
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
