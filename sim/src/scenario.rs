@@ -276,6 +276,9 @@ fn inside(p: Vec2, width: f32, height: f32) -> bool {
     p.x > 0.0 && p.y > 0.0 && p.x < width && p.y < height
 }
 
+/// The largest scenario file read (the shipped ones are under 4 KiB).
+pub const MAX_SCENARIO_FILE_BYTES: u64 = 1 << 20;
+
 impl Scenario {
     /// Parses and validates scenario TOML. `file` names the source in error messages.
     pub fn from_toml_str(file: &str, text: &str) -> Result<Self, ScenarioError> {
@@ -529,8 +532,12 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let bytes = floe_runtime::read_capped(path, MAX_SCENARIO_FILE_BYTES).map_err(|e| {
             ScenarioError::plain(&name, format!("cannot read the scenario file: {e}"))
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            ScenarioError::plain(&name, format!("not UTF-8 text (byte {at})"))
         })?;
         Self::from_toml_str(&name, &text)
     }

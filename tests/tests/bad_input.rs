@@ -274,7 +274,10 @@ fn output_to_a_full_device_fails_with_one_line() {
         &["topic", "--ns", &ns, "list", "--json"],
     ];
     for args in cases {
-        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
         let out = std::process::Command::new(floe_tests::bin("floe"))
             .args(*args)
             .stdout(full)
@@ -285,7 +288,10 @@ fn output_to_a_full_device_fails_with_one_line() {
         assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
         let lines: Vec<&str> = err.lines().collect();
         assert_eq!(lines.len(), 1, "{args:?}: {err}");
-        assert!(lines[0].contains("cannot write the output"), "{args:?}: {err}");
+        assert!(
+            lines[0].contains("cannot write the output"),
+            "{args:?}: {err}"
+        );
     }
     // a closed pipe ends the output quietly
     let mut child = std::process::Command::new(floe_tests::bin("floe"))
@@ -296,5 +302,9 @@ fn output_to_a_full_device_fails_with_one_line() {
         .unwrap();
     drop(child.stdout.take());
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{:?}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{:?}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

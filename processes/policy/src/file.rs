@@ -75,6 +75,9 @@ pub const FORMAT_VERSION: u32 = 1;
 
 /// Bytes before the header: magic and header length.
 const PREAMBLE: usize = MAGIC.len() + 4;
+
+/// The largest policy file read (the shipped network is 26 KiB, the table 77 KiB).
+pub const MAX_POLICY_FILE_BYTES: u64 = 64 << 20;
 /// Bytes of the trailing checksum.
 const CHECKSUM: usize = 8;
 
@@ -376,13 +379,15 @@ impl PolicyFile {
         std::fs::write(path, bytes).map_err(|source| PolicyFileError::Write { file: name, source })
     }
 
-    /// Reads a file.
+    /// Reads a file (at most [`MAX_POLICY_FILE_BYTES`]).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PolicyFileError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Read {
-            file: name.clone(),
-            source,
+        let bytes = floe_runtime::read_capped(path, MAX_POLICY_FILE_BYTES).map_err(|source| {
+            PolicyFileError::Read {
+                file: name.clone(),
+                source,
+            }
         })?;
         Self::from_bytes(&bytes, &name)
     }

@@ -24,6 +24,7 @@ mod clock;
 mod file_error;
 mod main_fn;
 pub mod output;
+mod read_capped;
 mod shutdown;
 mod stamp;
 
@@ -35,5 +36,6 @@ pub use args::{
 pub use clock::{ClockMode, UnknownClockMode};
 pub use file_error::{FileError, line_col};
 pub use main_fn::{process_main, tool_main};
+pub use read_capped::read_capped;
 pub use shutdown::Shutdown;
 pub use stamp::{now_utc_rfc3339, utc_rfc3339};
