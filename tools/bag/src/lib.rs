@@ -32,7 +32,10 @@
 //! clock's zero (`unix_time_at_monotonic_zero_ns`), to date a recording.
 //!
 //! [`RecordingWriter`] writes such files (`floe record`), [`read_recording`] reads them back
-//! (`floe replay`); [`foxglove`] holds Foxglove's message types.
+//! (`floe replay`) without trusting any length in them (a damaged file is read up to the
+//! damage, [`Stopped`] says where); [`check`] refuses decoded samples the stack's processes
+//! would refuse; [`live`] tells which topics a running stack takes as control inputs;
+//! [`foxglove`] holds Foxglove's message types. Chunks are read lz4, zstd or uncompressed.
 //!
 //! ```
 //! use floe_bag::{RecordingWriter, message_json, read_recording};
@@ -67,16 +70,37 @@ use shared_types::{
 
 use floe_topic::codec::{self, Codec, CodecVisitor};
 
+pub mod check;
 pub mod foxglove;
+pub mod live;
+mod read;
 
 pub use foxglove::json_schema as foxglove_json_schema;
+pub use read::{
+    MAX_RECORD_BYTES, ReadError, ReadProblem, RecordedMessage, Recording, Stopped, read_recording,
+};
 
 /// The message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "json";
 /// The schema encoding of every schema.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// Bytes of messages after which `floe record` closes a chunk.
+pub const RECORDER_CHUNK_BYTES: u64 = 4 * 1024 * 1024;
 /// The MCAP topic of the derived transform channel.
 pub const TF_TOPIC: &str = "/tf";
+
+/// An `mcap` error with its causes: the crate's own message says "I/O error" and leaves out
+/// which one ("No space left on device").
+pub fn mcap_error_text(e: &mcap::McapError) -> String {
+    let mut text = e.to_string();
+    let mut cause = std::error::Error::source(e);
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}
 
 /// How a floe topic is written into an MCAP file.
 #[derive(Debug, Clone, PartialEq)]
@@ -312,10 +336,30 @@ impl<W: Write + Seek> RecordingWriter<W> {
         topics: &[Topic],
         unix_time_at_monotonic_zero_ns: u64,
     ) -> Result<Self, mcap::McapError> {
+        Self::create_with(
+            w,
+            ns,
+            topics,
+            unix_time_at_monotonic_zero_ns,
+            Some(Compression::Lz4),
+            RECORDER_CHUNK_BYTES,
+        )
+    }
+
+    /// [`RecordingWriter::create`] with another chunk compression (`None`: uncompressed
+    /// chunks) and chunk size (bytes of messages after which a chunk is closed).
+    pub fn create_with(
+        w: W,
+        ns: &Namespace,
+        topics: &[Topic],
+        unix_time_at_monotonic_zero_ns: u64,
+        compression: Option<Compression>,
+        chunk_bytes: u64,
+    ) -> Result<Self, mcap::McapError> {
         let options = WriteOptions::new()
-            .compression(Some(Compression::Lz4))
+            .compression(compression)
             .profile("")
-            .chunk_size(Some(4 * 1024 * 1024));
+            .chunk_size(Some(chunk_bytes));
         let mut writer = options.create(w)?;
         writer.write_metadata(&Metadata {
             name: "floe".into(),
@@ -416,101 +460,20 @@ impl<W: Write + Seek> RecordingWriter<W> {
         self.tf.is_some()
     }
 
-    /// Closes the current chunk: everything written so far survives a kill.
+    /// Closes the current chunk and flushes the output: everything written so far survives a
+    /// kill (`Ok` only once it reached the output).
     pub fn flush(&mut self) -> Result<(), mcap::McapError> {
         self.writer.flush()
     }
 
-    /// Writes the summary and indexes and closes the file.
-    pub fn finish(mut self) -> Result<(), mcap::McapError> {
-        self.writer.finish().map(|_| ())
+    /// Writes the summary and indexes and flushes them into the output, which it hands back
+    /// (to sync a file, say): `Ok` only once every byte reached it.
+    pub fn finish(mut self) -> Result<W, mcap::McapError> {
+        self.writer.finish()?;
+        let mut w = self.writer.into_inner();
+        w.flush()?;
+        Ok(w)
     }
-}
-
-// ---------------------------------------------------------------- reading
-
-/// A recording could not be read at all.
-#[derive(Debug, thiserror::Error)]
-pub enum ReadError {
-    /// The bytes do not start with the MCAP magic.
-    #[error("it is not an MCAP file (it does not start with the MCAP magic)")]
-    NotMcap,
-    /// The MCAP structure is broken before the first message.
-    #[error("it is not a readable MCAP file: {0}")]
-    Unreadable(#[from] mcap::McapError),
-}
-
-/// One replayable message.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordedMessage {
-    /// Its log time (the sample's `header.stamp_ns`).
-    pub log_time: u64,
-    /// Its topic.
-    pub topic: Topic,
-    /// The JSON message (decode it with [`Codec::from_json_slice`]).
-    pub data: Vec<u8>,
-}
-
-/// What [`read_recording`] found.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Recording {
-    /// Every replayable message, sorted by log time (equal times keep the file's order).
-    pub messages: Vec<RecordedMessage>,
-    /// Channels not replayed and why, and where a damaged file was cut short.
-    pub warnings: Vec<String>,
-}
-
-/// Reads every replayable message of an MCAP file (of the `wanted` topics; all if empty).
-/// A file cut short (a recorder that was killed) is read up to its last complete chunk.
-pub fn read_recording(bytes: &[u8], wanted: &[Topic]) -> Result<Recording, ReadError> {
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(ReadError::NotMcap);
-    }
-    let mut warnings = Vec::new();
-    let stream =
-        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())?;
-    let mut messages = Vec::new();
-    let mut refused: BTreeMap<String, String> = BTreeMap::new();
-    for (read_count, m) in stream.enumerate() {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                warnings.push(format!(
-                    "the file is damaged or cut short after {read_count} messages ({e}); replaying those"
-                ));
-                break;
-            }
-        };
-        let topic = match channel_topic(&m.channel.metadata) {
-            Ok(Some(t)) => t,
-            Ok(None) => continue,
-            Err(e) => {
-                refused.entry(m.channel.topic.clone()).or_insert(e);
-                continue;
-            }
-        };
-        if m.channel.message_encoding != MESSAGE_ENCODING {
-            refused.entry(m.channel.topic.clone()).or_insert(format!(
-                "message encoding {:?}, not json",
-                m.channel.message_encoding
-            ));
-            continue;
-        }
-        if !wanted.is_empty() && !wanted.contains(&topic) {
-            continue;
-        }
-        messages.push(RecordedMessage {
-            log_time: m.log_time,
-            topic,
-            data: m.data.into_owned(),
-        });
-    }
-    for (channel, why) in refused {
-        warnings.push(format!("not replaying channel {channel}: {why}"));
-    }
-    // stable: equal log times keep the file's order
-    messages.sort_by_key(|m| m.log_time);
-    Ok(Recording { messages, warnings })
 }
 
 #[cfg(test)]

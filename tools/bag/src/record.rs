@@ -6,6 +6,10 @@
 //! leaves a file whose samples up to the last second are readable (`floe replay` reads it;
 //! `mcap recover` restores its index); Ctrl-C, SIGTERM or `--duration` close it with the
 //! summary and indexes.
+//!
+//! The summary counts the messages that reached the file: a message counts once the flush
+//! after it succeeded. When writing fails (a full disk), the recorder stops, says how many
+//! messages were written and how many did not reach the file, and exits non-zero.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -18,14 +22,15 @@ use floe_runtime::Shutdown;
 use serde_json::{Value, json};
 use shared_types::{Pose2D, ServicePath, Topic, monotonic_ns};
 
-use floe_bag::{RecordingWriter, message_json};
+use floe_bag::{RecordingWriter, mcap_error_text, message_json};
 use floe_topic::tap::{self, Tap, TapError};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "floe record",
     version,
-    about = "Record floe topics into an MCAP file (JSON messages, Foxglove schemas, lz4 chunks)"
+    about = "Record floe topics into an MCAP file (JSON messages, Foxglove schemas, lz4 chunks)",
+    allow_negative_numbers = true
 )]
 struct Args {
     /// Topics to record (scan, grid, ...); or --all.
@@ -41,11 +46,11 @@ struct Args {
     force: bool,
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
-    /// Stop after this many seconds.
-    #[arg(long)]
-    duration: Option<f64>,
-    /// Poll period of the taps, milliseconds.
-    #[arg(long, default_value_t = 1.0)]
+    /// Stop after this many seconds (0.001 to 31536000).
+    #[arg(long, value_parser = floe_runtime::seconds)]
+    duration: Option<Duration>,
+    /// Poll period of the taps, milliseconds (0.001 to 1000).
+    #[arg(long, default_value = "1", value_parser = poll_ms)]
     poll_ms: f64,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
@@ -57,10 +62,30 @@ struct Args {
     no_idle: bool,
 }
 
+/// A poll period of 0.001 to 1000 ms.
+fn poll_ms(s: &str) -> Result<f64, String> {
+    floe_runtime::number_in(s, 0.001, 1000.0, "ms")
+}
+
+/// Messages of one destination: those in the file (written and flushed), and those handed
+/// to the writer since the last flush (lost if the next flush fails).
+#[derive(Default)]
+struct Counts {
+    written: u64,
+    pending: u64,
+}
+
+impl Counts {
+    /// The pending messages reached the file.
+    fn flushed(&mut self) {
+        self.written += std::mem::take(&mut self.pending);
+    }
+}
+
 struct Channel {
     topic: Topic,
     tap: Box<dyn Tap>,
-    written: u64,
+    counts: Counts,
 }
 
 /// Where a message of one poll round goes.
@@ -78,22 +103,11 @@ fn main() -> ExitCode {
 }
 
 fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {
-    move |e| format!("cannot write {}: {e}", path.display())
+    move |e| format!("cannot write {}: {}", path.display(), mcap_error_text(&e))
 }
 
 fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let ns = args.ns.namespace().map_err(|e| e.to_string())?;
-    if let Some(d) = args.duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(format!("--duration must be positive, got {d}"));
-    }
-    if !(args.poll_ms.is_finite() && args.poll_ms > 0.0 && args.poll_ms <= 1000.0) {
-        return Err(format!(
-            "--poll-ms must be within (0, 1000], got {}",
-            args.poll_ms
-        ));
-    }
     let mut topics: Vec<Topic> = if args.all {
         if !args.topics.is_empty() {
             return Err("pass topics or --all, not both".into());
@@ -154,10 +168,10 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         .map(|(topic, tap)| Channel {
             topic,
             tap,
-            written: 0,
+            counts: Counts::default(),
         })
         .collect();
-    let tf = writer.has_tf();
+    let has_tf = writer.has_tf();
     eprintln!(
         "floe record: recording {} topics of namespace {ns} to {} (Ctrl-C to stop)",
         channels.len(),
@@ -165,11 +179,12 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     );
 
     let start = Instant::now();
-    let end = args.duration.map(|d| start + Duration::from_secs_f64(d));
+    // a year at most (the parser's bound): no overflow
+    let end = args.duration.map(|d| start + d);
     let poll = Duration::from_secs_f64(args.poll_ms * 1e-3);
     let mut last_flush = Instant::now();
     let mut batch: Vec<(u64, Dest, u32, u64, Vec<u8>)> = Vec::new();
-    let mut tf_written = 0u64;
+    let mut tf = Counts::default();
     let mut failure: Option<String> = None;
     loop {
         for c in channels.iter_mut() {
@@ -183,7 +198,7 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
                 };
                 let bytes = serde_json::to_vec(&v).unwrap_or_default();
                 batch.push((h.stamp_ns, Dest::Topic(topic), h.seq as u32, now, bytes));
-                if let (true, Some(p)) = (tf, sample.downcast_ref::<Pose2D>())
+                if let (true, Some(p)) = (has_tf, sample.downcast_ref::<Pose2D>())
                     && topic == Topic::PoseEstimate
                 {
                     let bytes =
@@ -192,7 +207,7 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
                 }
             });
             match r {
-                Ok(n) => c.written += n as u64,
+                Ok(_) => {}
                 Err(e) => {
                     failure = Some(e.to_string());
                     break;
@@ -203,10 +218,16 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         batch.sort_by_key(|m| (m.0, m.1));
         for (log_time, dest, sequence, publish_time, data) in batch.drain(..) {
             let written = match dest {
-                Dest::Topic(topic) => writer.write(topic, sequence, log_time, publish_time, &data),
+                Dest::Topic(topic) => writer
+                    .write(topic, sequence, log_time, publish_time, &data)
+                    .map(|()| {
+                        if let Some(c) = channels.iter_mut().find(|c| c.topic == topic) {
+                            c.counts.pending += 1;
+                        }
+                    }),
                 Dest::Tf => writer
                     .write_tf(sequence, log_time, publish_time, &data)
-                    .map(|_| tf_written += 1),
+                    .map(|_| tf.pending += 1),
             };
             if let Err(e) = written {
                 failure = Some(me(e));
@@ -222,6 +243,10 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
                 failure = Some(me(e));
                 break;
             }
+            for c in channels.iter_mut() {
+                c.counts.flushed();
+            }
+            tf.flushed();
             last_flush = Instant::now();
         }
         if shutdown.requested() || end.is_some_and(|e| Instant::now() >= e) {
@@ -229,27 +254,43 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         }
         std::thread::sleep(poll);
     }
-    let finished = writer.finish().map_err(&me);
+    let finished = writer.finish().map(|_| ()).map_err(&me);
+    if failure.is_none() && finished.is_ok() {
+        for c in channels.iter_mut() {
+            c.counts.flushed();
+        }
+        tf.flushed();
+    }
+    // what was handed to the writer but never reached the file
+    let lost: u64 = channels.iter().map(|c| c.counts.pending).sum::<u64>() + tf.pending;
     let summary = json!({
         "file": args.output.display().to_string(),
         "namespace": ns.as_str(),
         "seconds": start.elapsed().as_secs_f64(),
         "topics": channels.iter().map(|c| (c.topic.name().to_owned(), json!({
-            "messages": c.written,
+            "messages": c.counts.written,
             "missed": c.tap.missed(),
+            "not_written": c.counts.pending,
         }))).collect::<serde_json::Map<String, Value>>(),
-        "derived_tf_messages": tf_written,
+        "derived_tf_messages": tf.written,
+        "not_written": lost,
+        "error": failure.clone().or_else(|| finished.clone().err()),
     });
     if args.json {
         floe_topic::out_line(&summary.to_string());
     } else {
-        let total: u64 = channels.iter().map(|c| c.written).sum();
+        let total: u64 = channels.iter().map(|c| c.counts.written).sum();
         let missed: u64 = channels.iter().map(|c| c.tap.missed()).sum();
         eprintln!(
-            "floe record: wrote {total} messages ({missed} missed) of {} topics to {} in {:.1} s",
+            "floe record: wrote {total} messages ({missed} missed) of {} topics to {} in {:.1} s{}",
             channels.len(),
             args.output.display(),
-            start.elapsed().as_secs_f64()
+            start.elapsed().as_secs_f64(),
+            if lost > 0 {
+                format!("; {lost} more did not reach the file")
+            } else {
+                String::new()
+            }
         );
     }
     if let Some(e) = failure {

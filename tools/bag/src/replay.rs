@@ -1,13 +1,21 @@
 //! `floe-replay` (run as `floe replay`): publishes the topics of an MCAP recording again.
 //!
-//! Samples go out in log-time order at the recorded pace (times `--speed`), each decoded from
-//! its JSON message straight into a shared-memory loan. The contents are the recorded ones,
-//! stamps included (`--restamp` moves the stamps to the replay's own clock, for `floe topic
-//! delay` or processes that compare stamps with the clock); only `header.seq` is the
-//! replaying publisher's own, as for every floe publisher. A file cut short (a recorder that
-//! was killed) is replayed up to its last complete chunk.
+//! Samples go out in log-time order at the recorded pace (times `--speed`; a gap longer than
+//! `--max-gap` of wall-clock time is shortened to it, and said so), each decoded from its JSON
+//! message straight into a shared-memory loan and checked as the stack's processes would take
+//! it ([`floe_bag::check`]: a refused sample is skipped and counted). The contents are the
+//! recorded ones, stamps included (`--restamp` moves the stamps to the replay's own clock, for
+//! `floe topic delay` or processes that compare stamps with the clock); only `header.seq` is
+//! the replaying publisher's own, as for every floe publisher.
+//!
+//! A file cut short (a recorder that was killed) is replayed up to its last complete chunk; a
+//! damaged file up to the damage, then replay fails with one line saying where it stopped.
+//! Into a namespace where the stack's topics already have publishers (a running stack),
+//! replay refuses: recorded wheel commands and odometry would steer the live robot;
+//! `--force` replays only the topics no floe process subscribes to ([`floe_bag::live`]).
 
-use std::collections::BTreeMap;
+use std::any::Any;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -17,14 +25,17 @@ use floe_runtime::Shutdown;
 use serde_json::{Value, json};
 use shared_types::{FloeNode, Publisher, ServicePath, Topic, monotonic_ns};
 
-use floe_bag::{Recording, read_recording};
+use floe_bag::check::{Refused, check_grid_message, check_sample};
+use floe_bag::live::{is_stack_input, live_publishers};
+use floe_bag::{RecordedMessage, Recording, read_recording};
 use floe_topic::codec::{self, Codec, CodecVisitor};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "floe replay",
     version,
-    about = "Publish the topics of an MCAP recording again, in a namespace"
+    about = "Publish the topics of an MCAP recording again, in a namespace",
+    allow_negative_numbers = true
 )]
 struct Args {
     /// The MCAP file (written by `floe record`).
@@ -34,39 +45,91 @@ struct Args {
     // --ns: the namespace to publish in
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
-    /// Playback speed factor (2 = twice as fast).
-    #[arg(long, default_value_t = 1.0)]
+    /// Playback speed factor (2 = twice as fast), 0.001 to 1000.
+    #[arg(long, default_value = "1", value_parser = floe_runtime::speed_factor)]
     speed: f64,
+    /// Longest wall-clock wait between two messages, seconds: a longer gap in the recording
+    /// (a recorder left running overnight, a damaged log time) is shortened to it.
+    #[arg(long, default_value = "5", value_parser = floe_runtime::seconds)]
+    max_gap: Duration,
     /// Rewrite the stamps (stamp_ns, origin_stamp_ns) onto the replay's clock.
     #[arg(long)]
     restamp: bool,
-    /// Seconds to wait before the first sample (for subscribers to connect).
-    #[arg(long, default_value_t = 0.2)]
-    delay: f64,
-    /// Seconds to keep the publishers after the last sample (for subscribers to drain).
-    #[arg(long, default_value_t = 0.5)]
-    linger: f64,
+    /// Seconds to wait before the first sample (for subscribers to connect), 0 to 3600.
+    #[arg(long, default_value = "0.2", value_parser = pause)]
+    delay: Duration,
+    /// Seconds to keep the publishers after the last sample (for subscribers to drain), 0 to
+    /// 3600.
+    #[arg(long, default_value = "0.5", value_parser = pause)]
+    linger: Duration,
+    /// Replay into a namespace where a stack runs: only the topics no floe process
+    /// subscribes to (the grid); the others would steer the live robot and are skipped.
+    #[arg(long)]
+    force: bool,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
 }
 
-/// A publisher of one topic that takes JSON messages.
-trait JsonPublisher {
-    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), String>;
+/// A pause of 0 to 3600 seconds.
+fn pause(s: &str) -> Result<Duration, String> {
+    floe_runtime::number_in(s, 0.0, 3600.0, "seconds").map(Duration::from_secs_f64)
 }
 
-struct Typed<T: Codec>(Publisher<T>);
+/// Why one recorded message was not published.
+enum Skip {
+    /// Its JSON is not a sample of the topic.
+    Undecodable(String),
+    /// A floe process would refuse the sample.
+    Refused(Refused),
+    /// The publisher failed.
+    NotSent(String),
+}
+
+impl Skip {
+    fn kind(&self) -> &'static str {
+        match self {
+            Skip::Undecodable(_) => "undecodable",
+            Skip::Refused(_) => "refused",
+            Skip::NotSent(_) => "unsent",
+        }
+    }
+
+    fn reason(&self) -> String {
+        match self {
+            Skip::Undecodable(e) | Skip::NotSent(e) => e.clone(),
+            Skip::Refused(e) => e.to_string(),
+        }
+    }
+}
+
+/// A publisher of one topic that takes JSON messages.
+trait JsonPublisher {
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), Skip>;
+}
+
+struct Typed<T: Codec>(Publisher<T>, Topic);
 
 impl<T: Codec> JsonPublisher for Typed<T> {
-    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), String> {
-        let mut s = self.0.loan().map_err(|e| e.to_string())?.zeroed();
-        // decoded, then written into the loan; an undecodable message is dropped unsent
-        *s = T::from_json_slice(json).map_err(|e| e.to_string())?;
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), Skip> {
+        let topic = self.1;
+        if topic == Topic::Grid {
+            check_grid_message(json).map_err(Skip::Refused)?;
+        }
+        let mut s = self
+            .0
+            .loan()
+            .map_err(|e| Skip::NotSent(e.to_string()))?
+            .zeroed();
+        // decoded and checked, then written into the loan; a refused message is dropped unsent
+        *s = T::from_json_slice(json).map_err(|e| Skip::Undecodable(e.to_string()))?;
+        check_sample(topic, &*s as &dyn Any).map_err(Skip::Refused)?;
         let h = s.header_mut();
         h.stamp_ns = restamp(h.stamp_ns);
         h.origin_stamp_ns = restamp(h.origin_stamp_ns);
-        s.send().map(|_| ()).map_err(|e| e.to_string())
+        s.send()
+            .map(|_| ())
+            .map_err(|e| Skip::NotSent(e.to_string()))
     }
 }
 
@@ -77,12 +140,12 @@ struct Open<'a> {
 
 impl CodecVisitor for Open<'_> {
     type Output = Result<Box<dyn JsonPublisher>, String>;
-    fn visit<T: Codec>(self, _: Topic) -> Self::Output {
+    fn visit<T: Codec>(self, topic: Topic) -> Self::Output {
         let p = self
             .node
             .publisher_at::<T>(self.path)
             .map_err(|e| e.to_string())?;
-        Ok(Box::new(Typed(p)))
+        Ok(Box::new(Typed(p, topic)))
     }
 }
 
@@ -100,43 +163,121 @@ fn read(args: &Args, wanted: &[Topic]) -> Result<Recording, String> {
     read_recording(&bytes, wanted).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// When each message goes out: its offset from the first, in wall-clock nanoseconds, with
+/// every gap longer than `max_gap` shortened to it.
+struct Schedule {
+    offsets_ns: Vec<u64>,
+    shortened: u64,
+    longest_gap_ns: u64,
+}
+
+fn schedule(msgs: &[RecordedMessage], speed: f64, max_gap: Duration) -> Schedule {
+    let first = msgs.first().map_or(0, |m| m.log_time);
+    let max_gap_ns = u64::try_from(max_gap.as_nanos()).unwrap_or(u64::MAX);
+    // `as` saturates: a log time far in the future is u64::MAX, not a panic
+    let scaled = |t: u64| ((t - first) as f64 / speed) as u64;
+    let (mut removed, mut prev, mut shortened, mut longest) = (0u64, 0u64, 0u64, 0u64);
+    let offsets_ns = msgs
+        .iter()
+        .map(|m| {
+            let at = scaled(m.log_time);
+            let gap = at.saturating_sub(prev);
+            if gap > max_gap_ns {
+                removed += gap - max_gap_ns;
+                shortened += 1;
+                longest = longest.max(gap);
+            }
+            prev = at;
+            at.saturating_sub(removed)
+        })
+        .collect();
+    Schedule {
+        offsets_ns,
+        shortened,
+        longest_gap_ns: longest,
+    }
+}
+
+fn names(topics: impl IntoIterator<Item = Topic>) -> String {
+    topics
+        .into_iter()
+        .map(Topic::name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let ns = args.ns.namespace().map_err(|e| e.to_string())?;
-    if !(args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1000.0) {
-        return Err(format!(
-            "--speed must be within (0, 1000], got {}",
-            args.speed
-        ));
-    }
-    for (name, v) in [("--delay", args.delay), ("--linger", args.linger)] {
-        if !(v.is_finite() && (0.0..=3600.0).contains(&v)) {
-            return Err(format!("{name} must be within [0, 3600] s, got {v}"));
-        }
-    }
     let wanted: Vec<Topic> = args
         .topics
         .iter()
         .map(|t| t.parse::<Topic>().map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
     let Recording {
-        messages: msgs,
+        messages: mut msgs,
         warnings,
+        stopped,
     } = read(args, &wanted)?;
     for w in &warnings {
         eprintln!("floe replay: warning: {w}");
     }
+    let file = args.file.display();
+    let damage = match stopped {
+        Some(s) if s.problem.is_cut_short() => {
+            eprintln!("floe replay: warning: {file}: {s}; replaying the messages before it");
+            None
+        }
+        other => other,
+    };
     if msgs.is_empty() {
-        return Err(format!(
-            "{} holds no floe messages to replay{}",
-            args.file.display(),
+        let none = format!(
+            "{file} holds no floe messages to replay{}",
             if wanted.is_empty() {
                 ""
             } else {
                 " on the chosen topics"
             }
-        ));
+        );
+        return Err(match damage {
+            Some(d) => format!("{file}: {d}; it holds no floe messages to replay before it"),
+            None => none,
+        });
     }
+
     let node = floe_topic::tap::tap_node("floe-replay", ns).map_err(|e| e.to_string())?;
+    // a stack running in the namespace must not be steered by recorded commands
+    let topics: BTreeSet<Topic> = msgs.iter().map(|m| m.topic).collect();
+    let topics: Vec<Topic> = topics.into_iter().collect();
+    let live = live_publishers(&node, &topics).map_err(|e| e.to_string())?;
+    let mut not_replayed: Vec<Topic> = Vec::new();
+    if !live.is_empty() {
+        if !args.force {
+            let who: Vec<String> = live
+                .iter()
+                .map(|l| format!("{} ({})", l.topic, l.processes()))
+                .collect();
+            return Err(format!(
+                "namespace {ns} is live: {} already published there by {}; replaying would steer the running stack (--force replays only the topics no floe process subscribes to)",
+                names(live.iter().map(|l| l.topic)),
+                who.join("; ")
+            ));
+        }
+        not_replayed = topics
+            .iter()
+            .copied()
+            .filter(|t| is_stack_input(*t))
+            .collect();
+        msgs.retain(|m| !is_stack_input(m.topic));
+        eprintln!(
+            "floe replay: namespace {ns} is live: not replaying {} (floe processes subscribe to them)",
+            names(not_replayed.iter().copied())
+        );
+        if msgs.is_empty() {
+            return Err(format!(
+                "namespace {ns} is live and {file} holds only topics floe processes subscribe to; nothing to replay"
+            ));
+        }
+    }
     let mut publishers: BTreeMap<Topic, Box<dyn JsonPublisher>> = BTreeMap::new();
     for m in &msgs {
         if let std::collections::btree_map::Entry::Vacant(e) = publishers.entry(m.topic) {
@@ -149,61 +290,80 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             )?);
         }
     }
+    let speed = args.speed;
+    let plan = schedule(&msgs, speed, args.max_gap);
     eprintln!(
-        "floe replay: {} messages on {} topics into namespace {ns} at {}x",
+        "floe replay: {} messages on {} topics into namespace {ns} at {speed}x",
         msgs.len(),
         publishers.len(),
-        args.speed
     );
-    sleep_until(
-        Instant::now() + Duration::from_secs_f64(args.delay),
-        shutdown,
-    );
+    if plan.shortened > 0 {
+        eprintln!(
+            "floe replay: shortening {} gaps longer than {} s to {} s (the longest: {:.1} s)",
+            plan.shortened,
+            args.max_gap.as_secs_f64(),
+            args.max_gap.as_secs_f64(),
+            plan.longest_gap_ns as f64 * 1e-9
+        );
+    }
+    sleep_until(Instant::now() + args.delay, shutdown);
 
-    let first = msgs[0].log_time;
     let start = Instant::now();
     let start_ns = monotonic_ns();
-    let speed = args.speed;
-    let restamp_fn = |t: u64| -> u64 {
-        start_ns.saturating_add((t.saturating_sub(first) as f64 / speed) as u64)
-    };
-    let identity = |t: u64| t;
-    let restamp: &dyn Fn(u64) -> u64 = if args.restamp { &restamp_fn } else { &identity };
     let mut sent: BTreeMap<Topic, u64> = BTreeMap::new();
-    let mut bad: BTreeMap<Topic, (u64, String)> = BTreeMap::new();
+    let mut bad: BTreeMap<(Topic, &'static str), (u64, String)> = BTreeMap::new();
     let mut interrupted = false;
-    for m in &msgs {
-        let at =
-            start + Duration::from_secs_f64(m.log_time.saturating_sub(first) as f64 * 1e-9 / speed);
-        if !sleep_until(at, shutdown) {
+    for (m, &offset_ns) in msgs.iter().zip(&plan.offsets_ns) {
+        if !sleep_until(start + Duration::from_nanos(offset_ns), shutdown) {
             interrupted = true;
             break;
         }
-        let result = publishers[&m.topic].publish(&m.data, restamp);
-        match result {
+        // onto the replay's clock: the message's own slot, other stamps kept relative to it
+        let base = start_ns.saturating_add(offset_ns);
+        let restamp_fn = |t: u64| -> u64 {
+            if t >= m.log_time {
+                base.saturating_add(((t - m.log_time) as f64 / speed) as u64)
+            } else {
+                base.saturating_sub(((m.log_time - t) as f64 / speed) as u64)
+            }
+        };
+        let identity = |t: u64| t;
+        let restamp: &dyn Fn(u64) -> u64 = if args.restamp { &restamp_fn } else { &identity };
+        match publishers[&m.topic].publish(&m.data, restamp) {
             Ok(()) => *sent.entry(m.topic).or_default() += 1,
-            Err(e) => {
-                let entry = bad.entry(m.topic).or_insert((0, e));
+            Err(skip) => {
+                let entry = bad
+                    .entry((m.topic, skip.kind()))
+                    .or_insert((0, skip.reason()));
                 entry.0 += 1;
             }
         }
     }
     if !interrupted {
-        sleep_until(
-            Instant::now() + Duration::from_secs_f64(args.linger),
-            shutdown,
-        );
+        sleep_until(Instant::now() + args.linger, shutdown);
     }
-    for (t, (n, e)) in &bad {
-        eprintln!("floe replay: warning: skipped {n} undecodable {t} messages (first: {e})");
+    for ((t, kind), (n, e)) in &bad {
+        eprintln!("floe replay: warning: skipped {n} {kind} {t} messages (first: {e})");
     }
     let total: u64 = sent.values().sum();
     if args.json {
+        let mut skipped: BTreeMap<&str, u64> = BTreeMap::new();
+        let mut refused: BTreeMap<&str, u64> = BTreeMap::new();
+        for ((t, kind), (n, _)) in &bad {
+            *skipped.entry(t.name()).or_default() += n;
+            if *kind == "refused" {
+                *refused.entry(t.name()).or_default() += n;
+            }
+        }
         let v = json!({
-            "file": args.file.display().to_string(),
+            "file": file.to_string(),
             "namespace": ns.as_str(),
             "published": sent.iter().map(|(t, n)| (t.name().to_owned(), Value::from(*n))).collect::<serde_json::Map<_, _>>(),
-            "skipped": bad.iter().map(|(t, (n, _))| (t.name().to_owned(), Value::from(*n))).collect::<serde_json::Map<_, _>>(),
+            "skipped": skipped,
+            "refused": refused,
+            "not_replayed_live_topics": not_replayed.iter().map(|t| t.name()).collect::<Vec<_>>(),
+            "shortened_gaps": plan.shortened,
+            "damaged": damage.as_ref().map(|d| d.to_string()),
             "interrupted": interrupted,
             "seconds": start.elapsed().as_secs_f64(),
         });
@@ -215,11 +375,15 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             if interrupted { " (interrupted)" } else { "" }
         );
     }
-    Ok(if interrupted {
-        ExitCode::from(130)
-    } else {
-        ExitCode::SUCCESS
-    })
+    if interrupted {
+        return Ok(ExitCode::from(130));
+    }
+    match damage {
+        Some(d) => Err(format!(
+            "{file}: {d}; replayed the {total} messages before it"
+        )),
+        None => Ok(ExitCode::SUCCESS),
+    }
 }
 
 /// Sleeps until `at` unless Ctrl-C comes first; `false` if it did.

@@ -349,25 +349,28 @@ fn bad_input_is_one_clear_line() {
     let g = garbage.display().to_string();
     let ns = unique_ns("bad");
     let out = dir.path().join("x.mcap").display().to_string();
-    for (bin, args, want) in [
-        (REPLAY, vec![g.as_str(), "--ns", &ns], "no floe messages"),
+    for (bin, args, want, code) in [
+        (REPLAY, vec![g.as_str(), "--ns", &ns], "no floe messages", 1),
         (
             REPLAY,
             vec!["/nonexistent.mcap"],
             "cannot read /nonexistent.mcap",
+            1,
         ),
-        (REPLAY, vec![g.as_str(), "--speed", "0"], "--speed"),
-        (REPLAY, vec![g.as_str(), "lidar"], "unknown topic"),
-        (RECORD, vec!["-o", &out, "--ns", &ns], "--all"),
+        // refused where the flag is parsed, with clap's usage-error status
+        (REPLAY, vec![g.as_str(), "--speed", "0"], "--speed", 2),
+        (REPLAY, vec![g.as_str(), "lidar"], "unknown topic", 1),
+        (RECORD, vec!["-o", &out, "--ns", &ns], "--all", 1),
         (
             RECORD,
             vec!["-o", &out, "--ns", &ns, "lidar"],
             "unknown topic",
+            1,
         ),
-        (RECORD, vec!["-o", &g, "--ns", &ns, "scan"], "exists"),
+        (RECORD, vec!["-o", &g, "--ns", &ns, "scan"], "exists", 1),
     ] {
         let o = run(bin, &args);
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert_eq!(o.status.code(), Some(code), "{args:?}");
         let e = text(&o.stderr);
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!e.contains("panicked"), "{e}");
