@@ -414,7 +414,11 @@ pub fn read_recording(bytes: &[u8], wanted: &[Topic]) -> Result<Recording, ReadE
             }
             Err(e) => ReadProblem::Mcap(e),
         };
-        let offset = framed.get(record).map_or(bytes.len(), |r| r.offset) as u64;
+        // the record being read (the last one once all were handed over)
+        let offset = framed
+            .get(record)
+            .or(framed.last())
+            .map_or(bytes.len(), |r| r.offset) as u64;
         stopped = Some(Stopped {
             offset,
             messages_before: seen,

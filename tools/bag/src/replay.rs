@@ -156,10 +156,29 @@ fn main() -> ExitCode {
     })
 }
 
+/// The largest recording replay reads (it holds the file and its messages in memory).
+const MAX_FILE_BYTES: u64 = 4 << 30;
+
 /// Reads every replayable message of the file, sorted by log time.
 fn read(args: &Args, wanted: &[Topic]) -> Result<Recording, String> {
+    use std::io::Read as _;
     let path = &args.file;
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let cannot = |e: std::io::Error| format!("cannot read {}: {e}", path.display());
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let len = file.metadata().map_err(cannot)?.len();
+    // a device or a pipe would be read without end
+    if !file.metadata().map_err(cannot)?.is_file() {
+        return Err(format!("{} is not a regular file", path.display()));
+    }
+    if len > MAX_FILE_BYTES {
+        return Err(format!(
+            "{} has {len} bytes; replay reads recordings of up to {MAX_FILE_BYTES} bytes",
+            path.display()
+        ));
+    }
+    let mut bytes = Vec::new();
+    // at most the length it had when opened, even if it grows meanwhile
+    file.take(len).read_to_end(&mut bytes).map_err(cannot)?;
     read_recording(&bytes, wanted).map_err(|e| format!("{}: {e}", path.display()))
 }
 

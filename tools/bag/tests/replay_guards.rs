@@ -469,6 +469,10 @@ fn absurd_durations_and_speeds_are_refused_with_a_range() {
             "{flag} {value}: {err}"
         );
     }
+    // not a recording: a device is refused, not read without end
+    let o = run(REPLAY, &["/dev/zero", "--ns", &ns]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("not a regular file"));
     // in range: accepted (then the missing file is the error)
     let o = run(
         REPLAY,
@@ -485,4 +489,77 @@ fn absurd_durations_and_speeds_are_refused_with_a_range() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o.stderr).contains("cannot read"));
     let _ = WheelTicks::default();
+}
+
+#[test]
+fn samples_the_processes_would_refuse_are_skipped_and_counted() {
+    let bytes = std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(|| {
+            let ns = Namespace::new("refused").unwrap();
+            let mut file = Cursor::new(Vec::new());
+            let topics = [Topic::Grid, Topic::Odom];
+            let mut w = RecordingWriter::create(&mut file, &ns, &topics, 0).unwrap();
+            let mut grid = OccupancyGrid::new_boxed();
+            grid.set_geometry(0.05, -6.4, -6.4);
+            let good = message_json(Topic::Grid, &*grid as &dyn Any).unwrap();
+            let mut bad = good.clone();
+            bad["cell_stride"] = 1e18.into();
+            let mut too_wide = good.clone();
+            too_wide["width"] = 100_000.into();
+            let pose = |x: f64| {
+                let p = shared_types::Pose2D {
+                    x,
+                    ..Default::default()
+                };
+                message_json(Topic::Odom, &p as &dyn Any).unwrap()
+            };
+            for (i, (topic, v)) in [
+                (Topic::Grid, bad),
+                (Topic::Grid, good),
+                (Topic::Grid, too_wide),
+                (Topic::Odom, pose(f64::NAN)),
+                (Topic::Odom, pose(1.0)),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let stamp = 1_000_000_000 + i as u64 * 1_000_000;
+                w.write(
+                    topic,
+                    i as u32,
+                    stamp,
+                    stamp,
+                    &serde_json::to_vec(&v).unwrap(),
+                )
+                .unwrap();
+            }
+            w.finish().unwrap();
+            file.into_inner()
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+    let dir = temp_dir("refused");
+    let path = write(dir.path(), "refused.mcap", &bytes);
+    let (code, err, summary) = replay_fast(&path, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        summary["published"],
+        serde_json::json!({"grid": 1, "odom": 1}),
+        "{summary}"
+    );
+    assert_eq!(
+        summary["refused"],
+        serde_json::json!({"grid": 2, "odom": 1}),
+        "{summary}"
+    );
+    assert!(
+        err.contains("skipped 2 refused grid messages (first: the grid's cell_stride is"),
+        "{err}"
+    );
+    assert!(
+        err.contains("skipped 1 refused odom messages (first: x is NaN"),
+        "{err}"
+    );
 }
