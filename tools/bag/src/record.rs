@@ -255,7 +255,8 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         std::thread::sleep(poll);
     }
     let finished = writer.finish().map(|_| ()).map_err(&me);
-    if failure.is_none() && finished.is_ok() {
+    // after a failed write the writer fails to finish too: then nothing pending counts
+    if finished.is_ok() {
         for c in channels.iter_mut() {
             c.counts.flushed();
         }
