@@ -269,16 +269,12 @@ pub struct PolicyFile {
 /// Why a policy file was refused. Every message is one line and names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyFileError {
-    #[error("cannot read policy file {file}: {source}")]
-    Read {
-        file: String,
-        source: std::io::Error,
-    },
-    #[error("cannot write policy file {file}: {source}")]
-    Write {
-        file: String,
-        source: std::io::Error,
-    },
+    // The cause is in the message, not a `#[source]`: an error chain printed in full
+    // (`{e:#}`) then names it once.
+    #[error("cannot read policy file {file}: {cause}")]
+    Read { file: String, cause: std::io::Error },
+    #[error("cannot write policy file {file}: {cause}")]
+    Write { file: String, cause: std::io::Error },
     #[error("{file} is not a floe policy file (it does not start with the magic FLOEPOL1)")]
     BadMagic { file: String },
     #[error("policy file {file} is truncated: {what}")]
@@ -376,17 +372,17 @@ impl PolicyFile {
         let path = path.as_ref();
         let name = path.display().to_string();
         let bytes = self.encode(&name)?;
-        std::fs::write(path, bytes).map_err(|source| PolicyFileError::Write { file: name, source })
+        std::fs::write(path, bytes).map_err(|cause| PolicyFileError::Write { file: name, cause })
     }
 
     /// Reads a file (at most [`MAX_POLICY_FILE_BYTES`]).
     pub fn load(path: impl AsRef<Path>) -> Result<Self, PolicyFileError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let bytes = floe_runtime::read_capped(path, MAX_POLICY_FILE_BYTES).map_err(|source| {
+        let bytes = floe_runtime::read_capped(path, MAX_POLICY_FILE_BYTES).map_err(|cause| {
             PolicyFileError::Read {
                 file: name.clone(),
-                source,
+                cause,
             }
         })?;
         Self::from_bytes(&bytes, &name)
