@@ -24,8 +24,11 @@
 //! ```
 //!
 //! Everything is checked before anything starts: unknown keys, unknown or cyclic `after`
-//! references, undefined `${variables}`, binaries that cannot be found, unknown topics;
-//! every error names the file, line and field.
+//! references, undefined `${variables}`, binaries that cannot be found, unknown topics,
+//! durations outside [`MIN_SECONDS`] ..= [`MAX_SECONDS`] (NaN included), environment
+//! names that are empty or hold `=` or a NUL byte, NUL bytes in anything handed to a
+//! process (arguments, environment values, binary, `cwd`, after substitution), and a
+//! `log_dir` that cannot be created or written; every error names the file, line and field.
 //!
 //! ```
 //! let plan = floe_launch::launch_file::parse(
@@ -40,7 +43,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use floe_runtime::FileError;
+use floe_runtime::{FileError, MAX_SECONDS, MIN_SECONDS, number_in};
 use serde::Deserialize;
 use shared_types::Topic;
 use toml::Spanned;
@@ -149,6 +152,7 @@ impl Ctx<'_> {
         FileError::at_span(self.file, self.text, span, Some(field.into()), msg.into())
     }
 
+    /// A duration field: [`MIN_SECONDS`] to [`MAX_SECONDS`], like every duration flag.
     fn seconds(
         &self,
         v: &Option<Spanned<f64>>,
@@ -158,18 +162,35 @@ impl Ctx<'_> {
         match v {
             None => Ok(Duration::from_secs_f64(default)),
             Some(s) => {
-                let x = *s.get_ref();
-                if x.is_finite() && (0.0..=3600.0).contains(&x) {
-                    Ok(Duration::from_secs_f64(x))
-                } else {
-                    Err(self.err(
-                        s.span(),
-                        field,
-                        format!("must be between 0 and 3600 seconds, got {x}"),
-                    ))
-                }
+                // `{:?}` keeps exponents (1e-300) and spells NaN and inf as `number_in` reads them.
+                let x = number_in(
+                    &format!("{:?}", s.get_ref()),
+                    MIN_SECONDS,
+                    MAX_SECONDS,
+                    "seconds",
+                )
+                .map_err(|e| self.err(s.span(), field, e))?;
+                Ok(Duration::from_secs_f64(x))
             }
         }
+    }
+
+    /// `${var}` substitution that must also be passable to a process (no NUL byte).
+    fn os_string(
+        &self,
+        s: &Spanned<String>,
+        field: &str,
+        vars: &BTreeMap<String, String>,
+    ) -> Result<String, FileError> {
+        let v = self.substitute(s, field, vars)?;
+        if v.contains('\0') {
+            return Err(self.err(
+                s.span(),
+                field,
+                format!("{v:?} contains a NUL byte, which no program argument, environment variable or path can hold"),
+            ));
+        }
+        Ok(v)
     }
 
     /// `${var}` substitution; an undefined variable is an error at `span`.
@@ -205,6 +226,65 @@ impl Ctx<'_> {
         out.push_str(rest);
         Ok(out)
     }
+}
+
+/// Whether `dir` can hold the processes' log files: an existing writable directory, or one
+/// that can be created (its nearest existing ancestor is a writable directory). Leaves
+/// nothing behind. The error says what is in the way.
+pub fn check_log_dir(dir: &Path) -> Result<(), String> {
+    if dir.as_os_str().is_empty() {
+        return Err("an empty path is no directory".into());
+    }
+    let mut existing = dir;
+    loop {
+        match existing.symlink_metadata() {
+            Ok(_) => break,
+            // Missing, or a file where a directory should be: look further up.
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+                ) =>
+            {
+                match existing.parent() {
+                    Some(p) if !p.as_os_str().is_empty() => existing = p,
+                    _ => {
+                        existing = Path::new(".");
+                        break;
+                    }
+                }
+            }
+            Err(e) => return Err(format!("cannot look at {}: {e}", existing.display())),
+        }
+    }
+    // Follows symbolic links: a link to a directory is a directory.
+    match existing.metadata() {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) if existing == dir => {
+            return Err(format!("{} is not a directory", dir.display()));
+        }
+        Ok(_) => {
+            return Err(format!(
+                "cannot create {}: {} is not a directory",
+                dir.display(),
+                existing.display()
+            ));
+        }
+        Err(e) => return Err(format!("cannot look at {}: {e}", existing.display())),
+    }
+    // Whether a file can be created there is best answered by the kernel (permissions, ACLs,
+    // read-only mounts): an unnamed temporary file, gone when it drops.
+    tempfile::tempfile_in(existing).map(drop).map_err(|e| {
+        if existing == dir {
+            format!("cannot write in {}: {e}", dir.display())
+        } else {
+            format!(
+                "cannot create {}: cannot write in {}: {e}",
+                dir.display(),
+                existing.display()
+            )
+        }
+    })
 }
 
 /// Where `floe-launch` looks for a binary named without a path: next to itself, then PATH.
@@ -256,7 +336,11 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
     let grace_period = c.seconds(&launch.grace_period_s, "launch.grace_period_s", 3.0)?;
     let term_timeout = c.seconds(&launch.term_timeout_s, "launch.term_timeout_s", 2.0)?;
     let log_dir = match &launch.log_dir {
-        Some(d) => Some(PathBuf::from(c.substitute(d, "launch.log_dir", &vars)?)),
+        Some(d) => {
+            let dir = PathBuf::from(c.os_string(d, "launch.log_dir", &vars)?);
+            check_log_dir(&dir).map_err(|e| c.err(d.span(), "launch.log_dir", e))?;
+            Some(dir)
+        }
         None => None,
     };
 
@@ -294,7 +378,7 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
                 format!("a second process named {name:?}"),
             ));
         }
-        let binary_name = c.substitute(&p.binary, &f("binary"), &vars)?;
+        let binary_name = c.os_string(&p.binary, &f("binary"), &vars)?;
         let binary = resolve_binary(&binary_name).ok_or_else(|| {
             c.err(
                 p.binary.span(),
@@ -305,19 +389,26 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
         // An argument that expands to nothing is dropped (optional flags via variables).
         let mut args = Vec::with_capacity(p.args.len());
         for (k, a) in p.args.iter().enumerate() {
-            let v = c.substitute(a, &f(&format!("args[{k}]")), &vars)?;
+            let v = c.os_string(a, &f(&format!("args[{k}]")), &vars)?;
             if !v.is_empty() {
                 args.push(v);
             }
         }
-        let env = p
-            .env
-            .iter()
-            .map(|(k, v)| Ok((k.clone(), c.substitute(v, &f(&format!("env.{k}")), &vars)?)))
-            .collect::<Result<Vec<_>, FileError>>()?;
+        let mut env = Vec::with_capacity(p.env.len());
+        for (k, v) in &p.env {
+            let field = f(&format!("env.{k:?}"));
+            if k.is_empty() || k.contains(['=', '\0']) {
+                return Err(c.err(
+                    v.span(),
+                    field,
+                    format!("{k:?} is not an environment variable name: it must be non-empty, without '=' or a NUL byte"),
+                ));
+            }
+            env.push((k.clone(), c.os_string(v, &field, &vars)?));
+        }
         let cwd = match &p.cwd {
             Some(d) => {
-                let dir = PathBuf::from(c.substitute(d, &f("cwd"), &vars)?);
+                let dir = PathBuf::from(c.os_string(d, &f("cwd"), &vars)?);
                 if !dir.is_dir() {
                     return Err(c.err(
                         d.span(),
@@ -411,7 +502,11 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
         .or_else(|| std::env::var(shared_types::Namespace::ENV).ok())
         .unwrap_or_else(|| shared_types::Namespace::DEFAULT.to_string());
     if let Err(e) = shared_types::Namespace::new(&namespace) {
-        return Err(FileError::plain(file, format!("variable ns: {e}")));
+        // Point at the file's `ns` when it is the one in use (not --set or $FLOE_NS).
+        return Err(match raw.vars.get("ns") {
+            Some(v) if v.get_ref() == &namespace => c.err(v.span(), "vars.ns", e.to_string()),
+            _ => FileError::plain(file, format!("variable ns: {e}")),
+        });
     }
     Ok(LaunchPlan {
         name: launch.name.unwrap_or_else(|| file.to_string()),

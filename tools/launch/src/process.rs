@@ -1,8 +1,10 @@
 //! One child process under floe's control, and the one way to stop several of them.
 //!
 //! A [`Process`] runs in a process group of its own (so a terminal's Ctrl-C reaches only its
-//! parent, and signals reach the child's own children too), is asked by the kernel to stop
-//! (SIGINT) if the thread that started it dies, and is stopped and reaped when it drops.
+//! parent, and signals reach the child's own children too), is stopped by the kernel
+//! (SIGTERM, its parent-death signal) if the thread that started it dies, even by SIGKILL,
+//! and is stopped and reaped when it drops. The parent-death signal reaches the child
+//! itself, not its own children: a shell should `exec` its last command.
 //! [`stop_all`] stops processes the way the supervisor always has: SIGINT in reverse start
 //! order, SIGTERM to whatever still runs after the grace period, SIGKILL after the term
 //! timeout, then reaping.
@@ -123,18 +125,35 @@ pub struct Process {
 }
 
 impl Process {
-    /// Starts `cmd` (stdio as the caller set it) in a process group of its own, with SIGINT
-    /// as its parent-death signal. `name` is for messages and reports.
+    /// Starts `cmd` (stdio as the caller set it) in a process group of its own, with SIGTERM
+    /// as its parent-death signal (see the module doc). `name` is for messages and reports.
     pub fn spawn(name: impl Into<String>, cmd: &mut Command) -> Result<Self, ProcessError> {
         let name = name.into();
         cmd.process_group(0);
-        // SAFETY: the closure runs in the forked child before exec and only calls prctl(2),
-        // which is async-signal-safe; it touches no memory of the parent.
+        // Captured before the fork: in the child, a different parent means this one is gone.
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: the closure runs in the forked child before exec; it calls only prctl(2),
+        // getppid(2) and _exit(2), all async-signal-safe, and touches no memory but its copy
+        // of `parent`.
         unsafe {
-            cmd.pre_exec(|| {
-                // If the thread that started it dies (even by SIGKILL), the child is asked to
-                // stop cleanly instead of running on as an orphan.
-                nix::sys::prctl::set_pdeathsig(Signal::SIGINT).map_err(std::io::Error::from)
+            cmd.pre_exec(move || {
+                // When the thread that started it dies (even by SIGKILL), the kernel stops the
+                // child instead of letting it run on as an orphan of PID 1.
+                if libc::prctl(
+                    libc::PR_SET_PDEATHSIG,
+                    libc::SIGTERM as libc::c_ulong,
+                    0,
+                    0,
+                    0,
+                ) != 0
+                {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The parent may have died between fork and prctl: then no signal comes.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
             });
         }
         let child = cmd.spawn().map_err(|cause| ProcessError::Spawn {

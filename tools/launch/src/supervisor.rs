@@ -5,7 +5,14 @@
 //!
 //! Each child runs in its own process group, so a terminal's Ctrl-C reaches only the
 //! supervisor, which then stops the children in order, and signals reach a child's own
-//! children too.
+//! children too; a child dies with its supervisor, even a SIGKILLed one (see
+//! [`crate::process`]), and each run first removes what dead iceoryx2 nodes left behind.
+//!
+//! A run never waits on what cannot happen: a process whose dependency ended for good (no
+//! restarts left, or not restarted) fails the launch at once ([`RunOutcome::DependencyEnded`]),
+//! and a process not ready within its `ready_timeout_s` fails it naming the topics it
+//! waited for. The last stderr line of every child is kept, printed or not, and ends the
+//! failure line ([`RunReport::reason`]).
 //!
 //! ```no_run
 //! use floe_launch::{launch_file, supervisor::{run, Options}};
@@ -16,12 +23,13 @@
 //! ```
 
 use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
 use floe_runtime::Shutdown;
-use shared_types::{FloeNode, Namespace};
+use shared_types::{FloeNode, Namespace, Topic};
 
 use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
 pub use crate::process::ExitDesc;
@@ -54,6 +62,8 @@ pub struct ProcessReport {
     /// How its last run ended; `None` if it never started.
     pub exit: Option<ExitDesc>,
     pub run_time: Duration,
+    /// The last line it wrote on stderr (kept even when the output is not printed).
+    pub last_stderr: Option<String>,
 }
 
 /// Why the run ended.
@@ -65,10 +75,22 @@ pub enum RunOutcome {
     Interrupted,
     /// Every process ended for good.
     AllExited,
-    /// A process did not become ready in time.
-    NotReady { name: String },
+    /// A process did not become ready in time: these of its `ready_topics` had no publisher.
+    NotReady {
+        name: String,
+        waiting_for: Vec<Topic>,
+    },
+    /// A process ended for good (no restarts left, or never restarted) before `dependent`,
+    /// which starts after it, could start: the stack can never come up.
+    DependencyEnded {
+        name: String,
+        exit: ExitDesc,
+        dependent: String,
+    },
     /// A process could not be started.
     SpawnFailed { name: String, error: String },
+    /// A log file could not be created.
+    LogFile { path: PathBuf, error: String },
 }
 
 /// The run's result.
@@ -106,23 +128,63 @@ impl RunReport {
                     1
                 }
             }
-            RunOutcome::NotReady { .. } | RunOutcome::SpawnFailed { .. } => 1,
+            RunOutcome::NotReady { .. }
+            | RunOutcome::DependencyEnded { .. }
+            | RunOutcome::SpawnFailed { .. }
+            | RunOutcome::LogFile { .. } => 1,
         }
     }
 
-    /// One line saying why the run ended.
+    /// The last stderr line of the process `name`, if it wrote one.
+    pub fn last_stderr(&self, name: &str) -> Option<&str> {
+        self.processes
+            .iter()
+            .find(|p| p.name == name)
+            .and_then(|p| p.last_stderr.as_deref())
+    }
+
+    /// One line saying why the run ended; for a failed process, with its last stderr line.
     pub fn reason(&self) -> String {
+        let said = |name: &str| {
+            self.last_stderr(name)
+                .map_or_else(String::new, |l| format!(": {l}"))
+        };
         match &self.outcome {
-            RunOutcome::CriticalExited { name, exit } => {
+            RunOutcome::CriticalExited { name, exit } if exit.success() => {
                 format!("critical process {name} ended ({exit}); stack stopped")
+            }
+            RunOutcome::CriticalExited { name, exit } => {
+                format!(
+                    "critical process {name} ended ({exit}); stack stopped{}",
+                    said(name)
+                )
             }
             RunOutcome::Interrupted => "interrupted; stack stopped".into(),
             RunOutcome::AllExited => "every process ended".into(),
-            RunOutcome::NotReady { name } => {
-                format!("{name} did not become ready in time; stack stopped")
+            RunOutcome::NotReady { name, waiting_for } => {
+                let topics: Vec<&str> = waiting_for.iter().map(|t| t.name()).collect();
+                format!(
+                    "{name} did not become ready in time (no publisher on {}); stack stopped{}",
+                    topics.join(", "),
+                    said(name)
+                )
             }
+            RunOutcome::DependencyEnded {
+                name,
+                exit,
+                dependent,
+            } => format!(
+                "{name} ended for good ({exit}), so {dependent} cannot start; stack stopped{}",
+                said(name)
+            ),
             RunOutcome::SpawnFailed { name, error } => {
                 format!("cannot start {name}: {error}; stack stopped")
+            }
+            RunOutcome::LogFile { path, error } => {
+                format!(
+                    "cannot create the log file {}: {error}; stack stopped",
+                    path.display()
+                )
             }
         }
     }
@@ -184,6 +246,7 @@ struct Slot<'a> {
     exit: Option<ExitDesc>,
     run_time: Duration,
     log: Option<std::fs::File>,
+    last_stderr: Option<String>,
 }
 
 struct Line {
@@ -235,6 +298,15 @@ impl Printer<'_> {
     fn print(&mut self, slots: &mut [Slot], line: Line) {
         let slot = &mut slots[line.slot];
         (self.hook)(slot.spec, line.stream, &line.text);
+        if line.stream == Stream::Stderr && !line.text.trim().is_empty() {
+            match &mut slot.last_stderr {
+                Some(last) => {
+                    last.clear();
+                    last.push_str(&line.text);
+                }
+                None => slot.last_stderr = Some(line.text.clone()),
+            }
+        }
         if let Some(f) = slot.log.as_mut() {
             let _ = writeln!(f, "{}", line.text);
         }
@@ -265,13 +337,45 @@ impl Printer<'_> {
     }
 }
 
+/// Whether `topic` has a publisher in the plan's namespace (never without a node).
+fn has_publisher(node: Option<&FloeNode>, topic: Topic) -> bool {
+    node.is_some_and(|n| n.port_counts(topic).is_some_and(|c| c.publishers > 0))
+}
+
+/// The `ready_topics` of `spec` that have no publisher yet.
+fn missing_topics(spec: &ProcessSpec, node: Option<&FloeNode>) -> Vec<Topic> {
+    spec.ready_topics
+        .iter()
+        .copied()
+        .filter(|&t| !has_publisher(node, t))
+        .collect()
+}
+
 fn is_ready(spec: &ProcessSpec, node: Option<&FloeNode>) -> bool {
-    spec.ready_topics.is_empty()
-        || node.is_some_and(|n| {
-            spec.ready_topics
-                .iter()
-                .all(|t| n.port_counts(*t).is_some_and(|c| c.publishers > 0))
+    spec.ready_topics.iter().all(|&t| has_publisher(node, t))
+}
+
+/// Opens `DIR/<name>.log` for every process of the plan (none without a log directory).
+fn open_logs(plan: &LaunchPlan) -> Result<Vec<Option<std::fs::File>>, RunOutcome> {
+    let Some(dir) = &plan.log_dir else {
+        return Ok(plan.processes.iter().map(|_| None).collect());
+    };
+    std::fs::create_dir_all(dir).map_err(|e| RunOutcome::LogFile {
+        path: dir.clone(),
+        error: e.to_string(),
+    })?;
+    plan.processes
+        .iter()
+        .map(|spec| {
+            let path = dir.join(format!("{}.log", spec.name));
+            std::fs::File::create(&path)
+                .map(Some)
+                .map_err(|e| RunOutcome::LogFile {
+                    path,
+                    error: e.to_string(),
+                })
         })
+        .collect()
 }
 
 /// Runs the plan to its end. `hook` sees every line of every child (for `floe up`).
@@ -289,22 +393,22 @@ pub fn run(
     } else {
         None
     };
-    if let Some(dir) = &plan.log_dir {
-        let _ = std::fs::create_dir_all(dir);
-    }
+    let (logs, log_error) = match open_logs(plan) {
+        Ok(logs) => (logs, None),
+        Err(e) => (plan.processes.iter().map(|_| None).collect(), Some(e)),
+    };
     let mut slots: Vec<Slot> = plan
         .processes
         .iter()
-        .map(|spec| Slot {
+        .zip(logs)
+        .map(|(spec, log)| Slot {
             spec,
             state: State::Pending,
             restarts: 0,
             exit: None,
             run_time: Duration::ZERO,
-            log: plan
-                .log_dir
-                .as_ref()
-                .and_then(|d| std::fs::File::create(d.join(format!("{}.log", spec.name))).ok()),
+            log,
+            last_stderr: None,
         })
         .collect();
     let mut printer = Printer {
@@ -318,7 +422,12 @@ pub fn run(
         hook,
     };
 
+    // A previous run killed before it could clean up may have left its iceoryx2 nodes.
+    let _ = shared_types::cleanup_dead_nodes(None);
     let outcome = 'run: loop {
+        if let Some(e) = log_error {
+            break e;
+        }
         printer.drain(&mut slots, &rx, Duration::from_millis(10));
         if shutdown.requested() {
             break RunOutcome::Interrupted;
@@ -327,11 +436,27 @@ pub fn run(
         // Start what is due, in start order.
         for &i in &plan.start_order {
             let due = match &slots[i].state {
-                State::Pending => slots[i]
-                    .spec
-                    .after
-                    .iter()
-                    .all(|&j| matches!(slots[j].state, State::Running { ready: true, .. })),
+                State::Pending => {
+                    // A dependency that ended for good will never be ready: fail now, not
+                    // never.
+                    if let Some(&j) = slots[i]
+                        .spec
+                        .after
+                        .iter()
+                        .find(|&&j| matches!(slots[j].state, State::Done))
+                    {
+                        break 'run RunOutcome::DependencyEnded {
+                            name: slots[j].spec.name.clone(),
+                            exit: slots[j].exit.unwrap_or(ExitDesc::Code(-1)),
+                            dependent: slots[i].spec.name.clone(),
+                        };
+                    }
+                    slots[i]
+                        .spec
+                        .after
+                        .iter()
+                        .all(|&j| matches!(slots[j].state, State::Running { ready: true, .. }))
+                }
                 State::Waiting { until } => now >= *until,
                 _ => false,
             };
@@ -380,6 +505,7 @@ pub fn run(
                 } else if since.elapsed() > spec.ready_timeout {
                     break 'run RunOutcome::NotReady {
                         name: spec.name.clone(),
+                        waiting_for: missing_topics(spec, node.as_ref()),
                     };
                 }
             }
@@ -400,14 +526,19 @@ pub fn run(
                     .mul_f64(2f64.powi(slot.restarts.min(16) as i32));
                 let _ = writeln!(
                     std::io::stderr(),
-                    "floe launch: {} ended ({exit}); restarting in {:.2} s ({}/{})",
+                    "floe launch: {} ended ({exit}); restarting in {:.2} s ({}/{}){}",
                     spec.name,
                     backoff.as_secs_f64(),
                     slot.restarts + 1,
-                    spec.max_restarts
+                    spec.max_restarts,
+                    slot.last_stderr
+                        .as_deref()
+                        .map_or_else(String::new, |l| format!(": {l}"))
                 );
+                let now = Instant::now();
                 slot.state = State::Waiting {
-                    until: Instant::now() + backoff,
+                    // Durations are bounded (launch_file), so this only guards the sum.
+                    until: now.checked_add(backoff).unwrap_or(now),
                 };
             } else {
                 slot.state = State::Done;
@@ -472,6 +603,7 @@ pub fn run(
                 restarts: s.restarts,
                 exit: s.exit,
                 run_time: s.run_time,
+                last_stderr: s.last_stderr.clone(),
             })
             .collect(),
         outcome,

@@ -15,8 +15,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use floe_runtime::FileError;
 use floe_runtime::{ClockMode, Shutdown};
+use floe_runtime::{FileError, MAX_SPEED, MIN_SPEED};
 use floe_sim::summary::SummaryError;
 use floe_sim::{EpisodeSummary, LatencySummary};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -25,6 +25,9 @@ use shared_types::{EpisodeStatus, FloeNode, LaserScan, Namespace, NamespaceError
 use sim::episode::Outcome;
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
+
+use crate::output::{OutputError, print_stderr, print_stdout};
+use crate::supervisor::RunOutcome;
 
 /// `floe up`'s settings (its flags).
 #[derive(Debug, Clone, PartialEq)]
@@ -275,7 +278,8 @@ fn status_loop(ns: Namespace, tty: bool, stop: &AtomicBool) {
         } else if last_print.elapsed() >= Duration::from_secs(1)
             && started.elapsed() > Duration::from_millis(500)
         {
-            eprintln!("status | {line}");
+            // The status line is best effort: a full stderr is reported by the final table.
+            let _ = writeln!(std::io::stderr().lock(), "status | {line}");
             last_print = Instant::now();
         }
     }
@@ -310,9 +314,30 @@ pub enum UpError {
     /// The scenario could not be loaded.
     #[error("{0}")]
     Scenario(FileError),
-    /// `--speed` not positive.
-    #[error("--speed must be positive, got {0}")]
+    /// `--speed` out of [`MIN_SPEED`] ..= [`MAX_SPEED`].
+    #[error("--speed must be from {MIN_SPEED} to {MAX_SPEED} times real time, got {0}")]
     Speed(f64),
+    /// The policy does not load (as floe-policy would load it).
+    #[error("{0}")]
+    Policy(#[from] floe_policy::file::PolicyFileError),
+    /// The scenario loads but floe-slam would refuse it.
+    #[error("scenario {scenario}: floe-slam refuses it: {cause}")]
+    ScenarioRefused {
+        scenario: String,
+        cause: floe_slam::ConfigError,
+    },
+    /// The stack could not come up (a process ended for good, never became ready, did not
+    /// start): the supervisor's reason, with the failing process's last stderr line.
+    #[error("{reason}")]
+    Stack {
+        /// Why the stack stopped.
+        reason: String,
+        /// The supervisor's exit code.
+        exit_code: i32,
+    },
+    /// The summary (or the table) could not be printed.
+    #[error("{0}")]
+    Output(#[from] OutputError),
     /// The temporary trajectory file could not be created.
     #[error("cannot create a temporary trajectory file: {0}")]
     TrajectoryFile(std::io::Error),
@@ -340,15 +365,18 @@ impl UpError {
     /// without an episode, else 1.
     pub fn exit_code(&self) -> u8 {
         match self {
-            UpError::NoEpisode { exit_code, .. } => (*exit_code).clamp(1, 255) as u8,
+            UpError::NoEpisode { exit_code, .. } | UpError::Stack { exit_code, .. } => {
+                (*exit_code).clamp(1, 255) as u8
+            }
             _ => 1,
         }
     }
 }
 
-/// Checks `--speed`.
+/// Checks `--speed`: [`MIN_SPEED`] ..= [`MAX_SPEED`] (what the flag's parser,
+/// [`floe_runtime::speed_factor`], accepts).
 pub fn check_speed(speed: f64) -> Result<(), UpError> {
-    if speed.is_finite() && speed > 0.0 {
+    if speed.is_finite() && (MIN_SPEED..=MAX_SPEED).contains(&speed) {
         Ok(())
     } else {
         Err(UpError::Speed(speed))
@@ -365,16 +393,30 @@ pub fn default_picture(scenario: &Scenario, seed: u64) -> PathBuf {
     ))
 }
 
-/// Writes `s` and a newline to stdout; a closed stdout (`floe up | head`) is no error.
-fn say(s: &str) {
-    let _ = writeln!(std::io::stdout().lock(), "{s}");
+/// Checks what `floe up` would start the processes with, with the calls the processes make
+/// themselves: the scenario loads (and floe-slam takes it), the policy loads. So a bad
+/// argument is one error line before anything starts, not a process failing three times.
+pub fn check_options(opts: &UpOptions) -> Result<Scenario, UpError> {
+    let scenario = Scenario::load(&opts.scenario).map_err(UpError::Scenario)?;
+    check_speed(opts.speed)?;
+    floe_slam::Slam::new(
+        floe_slam::SlamConfig::default(),
+        scenario.lidar,
+        scenario.robot,
+        scenario.start,
+    )
+    .map_err(|cause| UpError::ScenarioRefused {
+        scenario: opts.scenario.clone(),
+        cause,
+    })?;
+    floe_policy::load_policy(&opts.policy)?;
+    Ok(scenario)
 }
 
 /// Runs `floe up`: the embedded launch file on `opts`, the status line, the summary table on
 /// stderr, the trajectory picture and the summary. Returns the exit code (the supervisor's).
 pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result<u8, UpError> {
-    let scenario = Scenario::load(&opts.scenario).map_err(UpError::Scenario)?;
-    check_speed(opts.speed)?;
+    let scenario = check_options(opts)?;
     let csv_file = temp_trajectory_file().map_err(UpError::TrajectoryFile)?;
     let csv = csv_file.path().to_path_buf();
     let plan = crate::launch_file::parse(
@@ -406,14 +448,17 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
     let line = match sim_line {
         Some(Ok(line)) => line,
         Some(Err(e)) => {
-            eprintln!("{}", report.table());
+            print_stderr(&report.table())?;
             return Err(e.into());
         }
         None => {
-            eprintln!("{}", report.table());
-            return Err(UpError::NoEpisode {
-                reason: report.reason(),
-                exit_code: report.exit_code(),
+            print_stderr(&report.table())?;
+            let (reason, exit_code) = (report.reason(), report.exit_code());
+            return Err(match report.outcome {
+                RunOutcome::CriticalExited { .. }
+                | RunOutcome::AllExited
+                | RunOutcome::Interrupted => UpError::NoEpisode { reason, exit_code },
+                _ => UpError::Stack { reason, exit_code },
             });
         }
     };
@@ -421,26 +466,30 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
         .picture
         .clone()
         .unwrap_or_else(|| default_picture(&scenario, opts.seed));
-    let trajectory = read_trajectory(&csv).unwrap_or_else(|e| {
-        eprintln!("floe up: warning: {e}");
-        Vec::new()
-    });
+    let trajectory = match read_trajectory(&csv) {
+        Ok(t) => t,
+        Err(e) => {
+            print_stderr(&format!("floe up: warning: {e}"))?;
+            Vec::new()
+        }
+    };
     drop(csv_file);
     let drawn = match draw(&scenario, &trajectory, &picture) {
         Ok(()) => Some(picture.as_path()),
         Err(e) => {
-            eprintln!("floe up: warning: no picture: {e}");
+            print_stderr(&format!("floe up: warning: no picture: {e}"))?;
             None
         }
     };
     let summary = summarize(&line, &scenario, &opts.policy, drawn);
     if !display.headless {
-        eprintln!("{}", report.table());
+        print_stderr(&report.table())?;
     }
     if display.json {
-        say(&serde_json::to_string(&summary).unwrap_or_default());
+        // An UpSummary is plain numbers and strings: it always serializes.
+        print_stdout(&serde_json::to_string(&summary).unwrap_or_default())?;
     } else {
-        say(&render(&summary));
+        print_stdout(&render(&summary))?;
     }
     Ok(report.exit_code().clamp(0, 255) as u8)
 }
@@ -450,14 +499,15 @@ mod run_tests {
     use super::*;
 
     #[test]
-    fn speed_must_be_positive() {
+    fn speed_must_be_in_range() {
         assert!(check_speed(8.0).is_ok());
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            assert!(matches!(check_speed(bad), Err(UpError::Speed(_))));
+        assert!(check_speed(1e-3).is_ok() && check_speed(1e3).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e-300, 1e9, 1000.5] {
+            assert!(matches!(check_speed(bad), Err(UpError::Speed(_))), "{bad}");
         }
         assert_eq!(
             UpError::Speed(0.0).to_string(),
-            "--speed must be positive, got 0"
+            "--speed must be from 0.001 to 1000 times real time, got 0"
         );
     }
 

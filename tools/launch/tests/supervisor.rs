@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 use floe_launch::launch_file::parse;
 use floe_launch::supervisor::{ExitDesc, Options, RunOutcome, run};
 use floe_runtime::Shutdown;
+use shared_types::Topic;
 
 fn quiet() -> Options {
     Options {
@@ -211,12 +212,242 @@ after = ["mute"]
     assert_eq!(
         report.outcome,
         RunOutcome::NotReady {
-            name: "mute".into()
+            name: "mute".into(),
+            waiting_for: vec![Topic::Scan],
         }
+    );
+    let reason = report.reason();
+    assert!(
+        reason.contains("mute") && reason.contains("scan"),
+        "{reason}"
     );
     assert_eq!(
         report.processes[1].exit, None,
         "the dependent never started"
     );
     assert_eq!(report.exit_code(), 1);
+}
+
+/// A shutdown that a watchdog requests after `after`, so a supervisor that would hang ends
+/// the test as `Interrupted` instead of never.
+fn watchdog(after: Duration) -> Shutdown {
+    let shutdown = Shutdown::manual();
+    let trigger = shutdown.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(after);
+        trigger.request();
+    });
+    shutdown
+}
+
+#[test]
+fn a_dependency_that_ends_for_good_fails_the_launch_at_once_with_its_last_stderr_line() {
+    // One dependency out of restarts, one never restarted, one that ended well but for good:
+    // none of them can ever be ready, so the process after it can never start.
+    for (restart, script, exit) in [
+        (
+            "restart = \"on-failure\"\nmax_restarts = 2\nrestart_delay_s = 0.01",
+            "echo starting; echo 'dep: cannot read /nonexistent/x' >&2; exit 1",
+            ExitDesc::Code(1),
+        ),
+        (
+            "restart = \"never\"",
+            "echo 'dep: cannot read /nonexistent/x' >&2; kill -9 $$",
+            ExitDesc::Signal(9),
+        ),
+        (
+            "restart = \"on-failure\"",
+            "echo 'dep: cannot read /nonexistent/x' >&2; exit 0",
+            ExitDesc::Code(0),
+        ),
+    ] {
+        let text = format!(
+            r#"
+[vars]
+ns = "dep-ended-test"
+[[process]]
+name = "dep"
+binary = "sh"
+args = ["-c", "{script}"]
+{restart}
+ready_topics = ["scan"]
+ready_timeout_s = 60
+[[process]]
+name = "main"
+binary = "sh"
+args = ["-c", "exit 0"]
+critical = true
+after = ["dep"]
+"#
+        );
+        let plan = parse("t.toml", &text, &[]).unwrap();
+        let t = Instant::now();
+        let report = run(
+            &plan,
+            &quiet(),
+            &watchdog(Duration::from_secs(30)),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(
+            report.outcome,
+            RunOutcome::DependencyEnded {
+                name: "dep".into(),
+                exit,
+                dependent: "main".into()
+            },
+            "{restart}"
+        );
+        assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
+        assert_eq!(report.exit_code(), 1);
+        assert_eq!(report.processes[1].exit, None, "main never started");
+        let reason = report.reason();
+        assert!(
+            reason.starts_with(&format!("dep ended for good ({exit})"))
+                && reason.ends_with(": dep: cannot read /nonexistent/x"),
+            "{reason}"
+        );
+        assert!(report.table().ends_with(&reason), "{}", report.table());
+    }
+}
+
+#[test]
+fn a_failing_critical_process_reports_its_last_stderr_line_even_when_quiet() {
+    let text = "[[process]]\nname = \"main\"\nbinary = \"sh\"\nargs = [\"-c\", \"echo first >&2; echo 'main: bad input' >&2; exit 4\"]\ncritical = true\n";
+    let plan = parse("t.toml", text, &[]).unwrap();
+    let report = run(&plan, &quiet(), &Shutdown::manual(), &mut |_, _, _| {});
+    assert_eq!(report.exit_code(), 4);
+    assert_eq!(report.last_stderr("main"), Some("main: bad input"));
+    assert!(
+        report.reason().ends_with(": main: bad input"),
+        "{}",
+        report.reason()
+    );
+}
+
+#[test]
+fn a_log_dir_that_cannot_be_created_fails_at_start_naming_the_path() {
+    let d = scratch("logdir");
+    let blocker = d.path().join("file");
+    std::fs::write(&blocker, "in the way").unwrap();
+    let marker = d.path().join("started");
+    let text = format!(
+        "[[process]]\nname = \"a\"\nbinary = \"sh\"\nargs = [\"-c\", \"touch {}\"]\n",
+        marker.display()
+    );
+    let mut plan = parse("t.toml", &text, &[]).unwrap();
+    // As `floe launch --log-dir` would set it after the check (or as the disk changed since).
+    plan.log_dir = Some(blocker.join("logs"));
+    let report = run(&plan, &quiet(), &Shutdown::manual(), &mut |_, _, _| {});
+    assert!(
+        matches!(&report.outcome, RunOutcome::LogFile { path, .. } if path == &blocker.join("logs")),
+        "{:?}",
+        report.outcome
+    );
+    assert_eq!(report.exit_code(), 1);
+    assert!(report.reason().contains("logs"), "{}", report.reason());
+    assert!(!marker.exists(), "nothing was started");
+}
+
+/// Kills (SIGKILL) these processes when it drops during a panic, so a failing test leaves
+/// nothing behind (after a pass they are gone, and their pids may be someone else's).
+struct KillOnDrop(Vec<u32>);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            return;
+        }
+        for &pid in &self.0 {
+            if let Ok(pid) = i32::try_from(pid) {
+                let _ = nix::sys::signal::kill(
+                    nix::unistd::Pid::from_raw(pid),
+                    nix::sys::signal::Signal::SIGKILL,
+                );
+            }
+        }
+    }
+}
+
+/// Whether `pid` is gone (or a zombie nobody reaped yet: it runs no more either).
+fn gone(pid: &str) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the parenthesised command name.
+        Ok(stat) => stat
+            .rsplit_once(") ")
+            .is_some_and(|(_, rest)| rest.starts_with('Z') || rest.starts_with('X')),
+        Err(_) => true,
+    }
+}
+
+#[test]
+fn the_children_of_a_sigkilled_floe_launch_die_with_it() {
+    let d = scratch("orphans");
+    let pids = d.path().join("pids");
+    let file = d.path().join("sleepers.toml");
+    std::fs::write(
+        &file,
+        format!(
+            r#"
+[[process]]
+name = "a"
+binary = "sh"
+args = ["-c", "echo $$ >> {p}; exec sleep 30"]
+[[process]]
+name = "b"
+binary = "sh"
+args = ["-c", "echo $$ >> {p}; exec sleep 30"]
+after = ["a"]
+[[process]]
+name = "c"
+binary = "sleep"
+args = ["30"]
+"#,
+            p = pids.display()
+        ),
+    )
+    .unwrap();
+    let mut launcher = std::process::Command::new(env!("CARGO_BIN_EXE_floe-launch"))
+        .arg("--no-color")
+        .arg(&file)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let launcher_pid = launcher.id();
+    let children = || -> Vec<String> {
+        // Every child of the launcher (any of its threads), e.g. the plain `sleep`.
+        let mut out = Vec::new();
+        if let Ok(tasks) = std::fs::read_dir(format!("/proc/{launcher_pid}/task")) {
+            for t in tasks.flatten() {
+                if let Ok(c) = std::fs::read_to_string(t.path().join("children")) {
+                    out.extend(c.split_whitespace().map(str::to_string));
+                }
+            }
+        }
+        out
+    };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut started = children();
+    while runs(&pids) < 2 || started.len() < 3 {
+        assert!(Instant::now() < deadline, "the sleepers did not start");
+        std::thread::sleep(Duration::from_millis(10));
+        started = children();
+    }
+    let _leftovers = KillOnDrop(started.iter().filter_map(|p| p.parse().ok()).collect());
+    launcher.kill().unwrap(); // SIGKILL: the supervisor cannot stop anything itself
+    launcher.wait().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    for pid in &started {
+        while !gone(pid) {
+            assert!(
+                Instant::now() < deadline,
+                "child {pid} outlived its SIGKILLed supervisor"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    for pid in std::fs::read_to_string(&pids).unwrap().lines() {
+        assert!(gone(pid), "{pid}");
+    }
 }

@@ -1,22 +1,20 @@
 //! `floe-launch` (run as `floe launch`): the supervisor on any launch file.
 
-/// `println!` that ends quietly when stdout is closed (`floe ... | head`) instead of panicking.
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($t)*);
-    }};
-}
-
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
+use floe_launch::output::{OutputError, print_stderr, print_stdout, report_error, write_text};
 use floe_launch::{DEFAULT_LAUNCH, launch_file, supervisor};
 
 #[derive(Parser, Debug)]
-#[command(name = "floe launch", version, about = "Run a floe launch file under the supervisor")]
+#[command(
+    name = "floe launch",
+    version,
+    about = "Run a floe launch file under the supervisor",
+    allow_negative_numbers = true
+)]
 struct Args {
     /// The launch file (TOML).
     #[arg(required_unless_present = "print_default")]
@@ -38,26 +36,38 @@ struct Args {
     no_color: bool,
 }
 
+/// What went wrong before or after the run (the run's own outcome is its report).
+#[derive(Debug, thiserror::Error)]
+enum LaunchError {
+    #[error("{0}")]
+    File(#[from] floe_runtime::FileError),
+    #[error("--log-dir: {0}")]
+    LogDir(String),
+    #[error("{0}")]
+    Output(#[from] OutputError),
+}
+
 fn main() -> ExitCode {
-    let args = Args::parse();
-    if args.print_default {
-        {
-            use std::io::Write as _;
-            let _ = write!(std::io::stdout().lock(), "{DEFAULT_LAUNCH}");
+    match launch(&Args::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            report_error("floe launch", &e);
+            ExitCode::FAILURE
         }
-        return ExitCode::SUCCESS;
+    }
+}
+
+fn launch(args: &Args) -> Result<ExitCode, LaunchError> {
+    if args.print_default {
+        write_text(&mut std::io::stdout().lock(), "stdout", DEFAULT_LAUNCH)?;
+        return Ok(ExitCode::SUCCESS);
     }
     let Some(file) = &args.file else {
-        return ExitCode::from(2);
+        return Ok(ExitCode::from(2));
     };
-    let mut plan = match launch_file::load(file, &args.sets) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("floe launch: error: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+    let mut plan = launch_file::load(file, &args.sets)?;
     if let Some(d) = &args.log_dir {
+        launch_file::check_log_dir(d).map_err(LaunchError::LogDir)?;
         plan.log_dir = Some(d.clone());
     }
     if args.check {
@@ -66,13 +76,13 @@ fn main() -> ExitCode {
             .iter()
             .map(|&i| plan.processes[i].name.as_str())
             .collect();
-        say!(
+        print_stdout(&format!(
             "{}: ok, {} processes, start order: {}",
             plan.name,
             plan.processes.len(),
             order.join(", ")
-        );
-        return ExitCode::SUCCESS;
+        ))?;
+        return Ok(ExitCode::SUCCESS);
     }
     let shutdown = floe_runtime::Shutdown::install();
     let opts = supervisor::Options {
@@ -80,6 +90,6 @@ fn main() -> ExitCode {
         ..supervisor::Options::default()
     };
     let report = supervisor::run(&plan, &opts, &shutdown, &mut |_, _, _| {});
-    eprintln!("{}", report.table());
-    ExitCode::from(report.exit_code().clamp(0, 255) as u8)
+    print_stderr(&report.table())?;
+    Ok(ExitCode::from(report.exit_code().clamp(0, 255) as u8))
 }

@@ -12,7 +12,9 @@ use floe_runtime::ClockMode;
 #[command(
     name = "floe up",
     version,
-    about = "Run the whole floe stack on a scenario and report: outcome, path, latency, a trajectory picture"
+    about = "Run the whole floe stack on a scenario and report: outcome, path, latency, a trajectory picture",
+    // `--speed -1` is a value out of range, not an unknown flag.
+    allow_negative_numbers = true
 )]
 struct Args {
     /// A built-in scenario, random:SEED, or a TOML file.
@@ -24,8 +26,8 @@ struct Args {
     /// realtime or lockstep.
     #[arg(long, default_value = "realtime")]
     clock: ClockMode,
-    /// Realtime speed factor (simulated seconds per wall second).
-    #[arg(long, default_value_t = 8.0)]
+    /// Realtime speed factor (simulated seconds per wall second), 0.001 to 1000.
+    #[arg(long, default_value_t = 8.0, value_parser = floe_runtime::speed_factor)]
     speed: f64,
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -66,7 +68,7 @@ fn main() -> ExitCode {
     match up::run(&opts, &display, &shutdown) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("floe up: error: {e}");
+            floe_launch::output::report_error("floe up", &e);
             ExitCode::from(e.exit_code())
         }
     }
