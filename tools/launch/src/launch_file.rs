@@ -287,6 +287,35 @@ pub fn check_log_dir(dir: &Path) -> Result<(), String> {
     })
 }
 
+/// Whether the log files `dir/<name>.log` of these processes can be written: each one is a
+/// regular file that opens for writing, or does not exist yet (see [`check_log_dir`] for
+/// the directory). A directory, FIFO or device in the way is refused (a FIFO without a
+/// reader would block the supervisor). Changes nothing.
+pub fn check_log_files<'a>(
+    dir: &Path,
+    names: impl IntoIterator<Item = &'a str>,
+) -> Result<(), String> {
+    for name in names {
+        let path = dir.join(format!("{name}.log"));
+        match path.metadata() {
+            Ok(m) if m.is_file() => {
+                // Appending to nothing leaves the file as it is.
+                std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(&path)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            }
+            Ok(m) if m.is_dir() => {
+                return Err(format!("{} is a directory", path.display()));
+            }
+            Ok(_) => return Err(format!("{} is not a regular file", path.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(format!("cannot look at {}: {e}", path.display())),
+        }
+    }
+    Ok(())
+}
+
 /// Where `floe-launch` looks for a binary named without a path: next to itself, then PATH.
 pub fn resolve_binary(name: &str) -> Option<PathBuf> {
     if name.contains('/') {
@@ -479,6 +508,11 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
             ready_topics,
             ready_timeout: c.seconds(&p.ready_timeout_s, &f("ready_timeout_s"), 15.0)?,
         });
+    }
+
+    if let (Some(dir), Some(d)) = (&log_dir, &launch.log_dir) {
+        check_log_files(dir, processes.iter().map(|p| p.name.as_str()))
+            .map_err(|e| c.err(d.span(), "launch.log_dir", e))?;
     }
 
     let start_order = topological_order(&processes).map_err(|cycle| {

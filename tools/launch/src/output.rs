@@ -54,3 +54,26 @@ pub fn print_stderr(text: &str) -> Result<(), OutputError> {
 pub fn report_error(command: &str, error: &dyn std::fmt::Display) {
     let _ = writeln!(std::io::stderr().lock(), "{command}: error: {error}");
 }
+
+/// Parses the command line as `T::parse()` does, but prints help, version and usage errors
+/// through the checked writers: `floe up --help > /dev/full` fails too. On `Err` the
+/// message is printed and the command exits with the code returned (0 after help, 2 after a
+/// usage error, 1 if even that could not be printed).
+pub fn parse_args<T: clap::Parser>(command: &str) -> Result<T, std::process::ExitCode> {
+    T::try_parse().map_err(|e| {
+        let text = e.render().to_string();
+        let text = text.trim_end();
+        let written = if e.use_stderr() {
+            print_stderr(text)
+        } else {
+            print_stdout(text)
+        };
+        match written {
+            Ok(()) => std::process::ExitCode::from(e.exit_code().clamp(0, 255) as u8),
+            Err(lost) => {
+                report_error(command, &lost);
+                std::process::ExitCode::FAILURE
+            }
+        }
+    })
+}

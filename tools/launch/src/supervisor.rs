@@ -23,6 +23,7 @@
 //! ```
 
 use std::io::{BufRead, BufReader, Write};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -368,7 +369,13 @@ fn open_logs(plan: &LaunchPlan) -> Result<Vec<Option<std::fs::File>>, RunOutcome
         .iter()
         .map(|spec| {
             let path = dir.join(format!("{}.log", spec.name));
-            std::fs::File::create(&path)
+            // Non-blocking open: a FIFO put in the way fails instead of hanging the run.
+            std::fs::OpenOptions::new()
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .custom_flags(libc::O_NONBLOCK)
+                .open(&path)
                 .map(Some)
                 .map_err(|e| RunOutcome::LogFile {
                     path,

@@ -201,11 +201,14 @@ fn output_lost_to_a_full_device_is_an_error() {
     let d = tempfile::tempdir().unwrap();
     let f = d.path().join("l.toml");
     std::fs::write(&f, "[[process]]\nname = \"a\"\nbinary = \"sh\"\n").unwrap();
-    for args in [
-        vec!["--print-default"],
-        vec!["--check", f.to_str().unwrap()],
+    for (bin, args) in [
+        (LAUNCH, vec!["--print-default"]),
+        (LAUNCH, vec!["--check", f.to_str().unwrap()]),
+        (LAUNCH, vec!["--help"]),
+        (UP, vec!["--help"]),
+        (UP, vec!["--version"]),
     ] {
-        let o = Command::new(LAUNCH)
+        let o = Command::new(bin)
             .args(&args)
             .stdout(full())
             .output()

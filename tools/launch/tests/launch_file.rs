@@ -85,6 +85,29 @@ fn a_log_dir_that_cannot_be_written_is_refused_with_line_and_field() {
     assert_at(&e, 2, "launch.log_dir", "cannot");
     let e = err(&with_log_dir(std::path::Path::new("")));
     assert_at(&e, 2, "launch.log_dir", "empty");
+    // The log file of a process: a directory or a FIFO in its place is refused.
+    let logs = d.path().join("logs");
+    std::fs::create_dir(&logs).unwrap();
+    std::fs::create_dir(logs.join("a.log")).unwrap();
+    let e = err(&with_log_dir(&logs));
+    assert_at(&e, 2, "launch.log_dir", "a.log is a directory");
+    std::fs::remove_dir(logs.join("a.log")).unwrap();
+    let fifo = std::process::Command::new("mkfifo")
+        .arg(logs.join("a.log"))
+        .status()
+        .unwrap();
+    assert!(fifo.success());
+    let e = err(&with_log_dir(&logs));
+    assert_at(&e, 2, "launch.log_dir", "a.log is not a regular file");
+    std::fs::remove_file(logs.join("a.log")).unwrap();
+    std::fs::write(logs.join("a.log"), "old run\n").unwrap();
+    assert!(parse("l.toml", &with_log_dir(&logs), &[]).is_ok());
+    assert_eq!(
+        std::fs::read_to_string(logs.join("a.log")).unwrap(),
+        "old run\n",
+        "--check leaves an existing log file as it is"
+    );
+    std::fs::remove_dir_all(&logs).unwrap();
     // A directory to be created, or one that exists, passes, and nothing is created.
     let fresh = d.path().join("a").join("b");
     let p = parse("l.toml", &with_log_dir(&fresh), &[]).unwrap();

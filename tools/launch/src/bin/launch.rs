@@ -48,7 +48,11 @@ enum LaunchError {
 }
 
 fn main() -> ExitCode {
-    match launch(&Args::parse()) {
+    let args = match floe_launch::output::parse_args::<Args>("floe launch") {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
+    match launch(&args) {
         Ok(code) => code,
         Err(e) => {
             report_error("floe launch", &e);
@@ -67,7 +71,11 @@ fn launch(args: &Args) -> Result<ExitCode, LaunchError> {
     };
     let mut plan = launch_file::load(file, &args.sets)?;
     if let Some(d) = &args.log_dir {
-        launch_file::check_log_dir(d).map_err(LaunchError::LogDir)?;
+        launch_file::check_log_dir(d)
+            .and_then(|()| {
+                launch_file::check_log_files(d, plan.processes.iter().map(|p| p.name.as_str()))
+            })
+            .map_err(LaunchError::LogDir)?;
         plan.log_dir = Some(d.clone());
     }
     if args.check {

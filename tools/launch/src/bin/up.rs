@@ -49,7 +49,10 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = match floe_launch::output::parse_args::<Args>("floe up") {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
     let opts = UpOptions {
         scenario: args.scenario,
         policy: args.policy,
