@@ -241,7 +241,7 @@ fn apply_bytes(b: &mut Vec<u8>, edit: &ByteEdit, header_end: usize) {
     }
     // half of the edits land in the preamble and header, where the parsing is
     let at = |i: usize| {
-        if i % 2 == 0 {
+        if i.is_multiple_of(2) {
             i % header_end.min(b.len()).max(1)
         } else {
             i % b.len()

@@ -63,3 +63,42 @@ fn own_flags(process: &str) -> &'static [&'static str] {
         _ => &[],
     }
 }
+
+/// `floe up` twice in one namespace: the second starts nothing and says which stack runs.
+#[test]
+fn a_second_floe_up_in_a_namespace_in_use_starts_nothing() {
+    let mut first = Processes::new("claim-up");
+    let ns = first.ns.clone();
+    let dir = floe_tests::temp_dir("claim-up");
+    let picture = dir.path().join("first.png");
+    // realtime at 1x: the episode lasts far longer than the second start takes
+    first.spawn(
+        "floe-up",
+        &[
+            "--headless",
+            "--speed",
+            "1",
+            "-o",
+            picture.to_str().unwrap(),
+        ],
+    );
+    wait_for_publisher(&ns, Topic::Scan, "the first stack up");
+
+    let (code, _, err) = Processes::run_to_end("floe-up", &["--ns", &ns, "--headless"], &[]);
+    assert_eq!(code, Some(1), "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line: {err}");
+    let wanted = format!("namespace {ns} already has a running floe-supervisor (floe-launch, pid ");
+    assert!(lines[0].contains(&wanted), "{wanted:?} not in {err}");
+    assert!(lines[0].contains("nothing started"), "{err}");
+    // the first stack is untouched: still one simulator publishing
+    let probe = FloeNode::builder("floe-claim-probe")
+        .namespace(Namespace::new(&ns).unwrap())
+        .create()
+        .unwrap();
+    let scan = probe
+        .port_counts(Topic::Scan)
+        .expect("the first stack's scan");
+    assert_eq!(scan.publishers, 1);
+    first.stop_all(Duration::from_secs(5));
+}

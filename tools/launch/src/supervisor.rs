@@ -30,7 +30,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
 use floe_runtime::Shutdown;
-use shared_types::{FloeNode, Namespace, Topic};
+use shared_types::{ClaimError, FloeNode, Namespace, Topic};
 
 use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
 pub use crate::process::ExitDesc;
@@ -92,6 +92,8 @@ pub enum RunOutcome {
     SpawnFailed { name: String, error: String },
     /// A log file could not be created.
     LogFile { path: PathBuf, error: String },
+    /// Another supervisor runs a stack in the namespace (nothing was started).
+    NamespaceInUse { message: String },
 }
 
 /// The run's result.
@@ -132,7 +134,8 @@ impl RunReport {
             RunOutcome::NotReady { .. }
             | RunOutcome::DependencyEnded { .. }
             | RunOutcome::SpawnFailed { .. }
-            | RunOutcome::LogFile { .. } => 1,
+            | RunOutcome::LogFile { .. }
+            | RunOutcome::NamespaceInUse { .. } => 1,
         }
     }
 
@@ -187,6 +190,7 @@ impl RunReport {
                     path.display()
                 )
             }
+            RunOutcome::NamespaceInUse { message } => format!("{message}; nothing started"),
         }
     }
 
@@ -400,9 +404,21 @@ pub fn run(
     } else {
         None
     };
+    // One stack per namespace: a second supervisor there starts nothing (its processes
+    // would each be refused too, one by one).
+    let claim = node.as_ref().map(|n| n.claim("floe-supervisor"));
+    let in_use = match &claim {
+        Some(Err(e @ ClaimError::Taken { .. })) => Some(RunOutcome::NamespaceInUse {
+            message: e.to_string(),
+        }),
+        _ => None,
+    };
     let (logs, log_error) = match open_logs(plan) {
-        Ok(logs) => (logs, None),
-        Err(e) => (plan.processes.iter().map(|_| None).collect(), Some(e)),
+        Ok(logs) => (logs, in_use),
+        Err(e) => (
+            plan.processes.iter().map(|_| None).collect(),
+            Some(in_use.unwrap_or(e)),
+        ),
     };
     let mut slots: Vec<Slot> = plan
         .processes

@@ -452,7 +452,10 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
             return Err(e.into());
         }
         None => {
-            print_stderr(&report.table())?;
+            // Nothing ran when the namespace was in use: the error line says it all.
+            if !matches!(report.outcome, RunOutcome::NamespaceInUse { .. }) {
+                print_stderr(&report.table())?;
+            }
             let (reason, exit_code) = (report.reason(), report.exit_code());
             return Err(match report.outcome {
                 RunOutcome::CriticalExited { .. }

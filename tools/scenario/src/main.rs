@@ -108,7 +108,7 @@ fn run(cli: Cli) -> ExitCode {
         },
         Command::Print { name } => match floe_scenario::print(&name) {
             Ok(t) => {
-                floe_runtime::output::print(&t);
+                floe_runtime::output::print(t);
                 ExitCode::SUCCESS
             }
             Err(e) => fail(e),

@@ -98,6 +98,12 @@ fn launch(args: &Args) -> Result<ExitCode, LaunchError> {
         ..supervisor::Options::default()
     };
     let report = supervisor::run(&plan, &opts, &shutdown, &mut |_, _, _| {});
-    print_stderr(&report.table())?;
+    match report.outcome {
+        // nothing ran: the reason alone
+        supervisor::RunOutcome::NamespaceInUse { .. } => {
+            print_stderr(&format!("floe launch: error: {}", report.reason()))?
+        }
+        _ => print_stderr(&report.table())?,
+    }
     Ok(ExitCode::from(report.exit_code().clamp(0, 255) as u8))
 }
