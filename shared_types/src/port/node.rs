@@ -72,6 +72,21 @@ pub enum NodeCreateError {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum OpenError {
+    /// The shared-memory file system has no room for the publisher's samples: creating it
+    /// anyway would end in SIGBUS at the first sample written beyond the free space.
+    #[error(
+        "not enough shared memory for topic {path}: its publisher needs about {needed_kib} KiB, {dir} has {available_kib} KiB free (enlarge it, e.g. `docker run --shm-size 256m`, or stop other stacks)"
+    )]
+    OutOfSharedMemory {
+        /// The topic.
+        path: ServicePath,
+        /// What the publisher preallocates, KiB (an estimate from the QoS table).
+        needed_kib: u64,
+        /// What the file system has free, KiB.
+        available_kib: u64,
+        /// The file system, `/dev/shm`.
+        dir: &'static str,
+    },
     /// The service exists with another payload type: a peer built from another version.
     #[error(
         "topic {path} carries another sample type or version than {expected} ({found}; a stale peer?)"
@@ -322,6 +337,7 @@ impl FloeNode {
         path: ServicePath,
     ) -> Result<Publisher<T>, OpenError> {
         check_topic::<T>(path)?;
+        check_shared_memory::<T>(path)?;
         let service = self.open_pubsub::<T>(path)?;
         let event = self.open_event(path)?;
         let publisher =
@@ -494,4 +510,55 @@ fn check_topic<T: TopicSample>(path: ServicePath) -> Result<(), OpenError> {
             requested: T::TYPE_NAME,
         })
     }
+}
+
+/// Where iceoryx2 keeps its shared memory on Linux.
+const SHM_DIR: &str = "/dev/shm";
+
+/// The bytes a publisher of `T` on `path` preallocates: every sample its QoS lets be in
+/// flight (see the QoS table), each with a little iceoryx2 bookkeeping, and the service's
+/// management segments.
+pub(super) fn publisher_bytes<T: TopicSample>(path: ServicePath) -> u64 {
+    let q = qos(path.topic);
+    let samples = q.max_subscribers * (q.subscriber_buffer + q.max_borrowed) + q.history + 2;
+    let per_sample = size_of::<T>().next_multiple_of(8) + 64;
+    (samples * per_sample) as u64 + 64 * 1024
+}
+
+/// The bytes the iceoryx2 files in [`SHM_DIR`] may still claim: their size beyond the
+/// blocks they hold.
+fn unbacked_bytes() -> u64 {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
+        return 0;
+    };
+    dir.filter_map(Result::ok)
+        .filter(|e| e.file_name().as_encoded_bytes().starts_with(b"iox2_"))
+        .filter_map(|e| e.metadata().ok())
+        .map(|m| m.len().saturating_sub(m.blocks() * 512))
+        .sum()
+}
+
+/// Refuses a publisher the shared-memory file system has no room for (checked before
+/// iceoryx2 maps it: a full tmpfs maps fine and faults later).
+fn check_shared_memory<T: TopicSample>(path: ServicePath) -> Result<(), OpenError> {
+    let Ok(fs) = rustix::fs::statvfs(SHM_DIR) else {
+        return Ok(()); // not Linux's layout: nothing to check against
+    };
+    // Free space minus what the existing files were promised but not yet given: mapped
+    // pages are backed only when first written.
+    let available = fs
+        .f_bavail
+        .saturating_mul(fs.f_frsize)
+        .saturating_sub(unbacked_bytes());
+    let needed = publisher_bytes::<T>(path);
+    if available < needed {
+        return Err(OpenError::OutOfSharedMemory {
+            path,
+            needed_kib: needed.div_ceil(1024),
+            available_kib: available / 1024,
+            dir: SHM_DIR,
+        });
+    }
+    Ok(())
 }
