@@ -308,3 +308,39 @@ fn output_to_a_full_device_fails_with_one_line() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A goal no route reaches: `floe scenario check`, `floe eval` and `floe up` all refuse it
+/// (up does not run it to its timeout).
+#[test]
+fn an_unreachable_goal_is_refused_by_check_eval_and_up() {
+    let dir = temp_dir("noroute");
+    let f = dir.path().join("walled.toml");
+    // a wall across the whole room between start and goal
+    std::fs::write(
+        &f,
+        "name = \"walled\"\n[world]\nsize = [6.0, 4.0]\n[start]\nposition = [1.0, 2.0]\n[goal]\nposition = [5.0, 2.0]\n[[obstacle]]\ncenter = [3.0, 2.0]\nsize = [0.4, 4.0]\n",
+    )
+    .unwrap();
+    let path = f.to_str().unwrap();
+    let ns = unique_ns("noroute");
+    refused(&["scenario", "check", path], &["no collision-free route"]);
+    refused(
+        &["up", "--headless", "--ns", &ns, "--scenario", path],
+        &["no collision-free route"],
+    );
+    let out = dir.path().join("eval");
+    refused(
+        &[
+            "eval",
+            "--scenarios",
+            path,
+            "--policies",
+            "dwa",
+            "--episodes",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["no feasible route"],
+    );
+}

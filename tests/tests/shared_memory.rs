@@ -18,7 +18,10 @@ fn with_small_shm(size: &str, command: &str) -> (Option<i32>, String) {
         .args(["-m", "sh", "-c", &script])
         .output()
         .expect("unshare (util-linux) is installed");
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -29,7 +32,8 @@ fn a_too_small_dev_shm_is_one_clear_line_and_a_clean_stop() {
     assert_eq!(code, Some(1), "floe-slam: {err}");
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "one line: {err}");
-    let wanted = format!("not enough shared memory for topic floe/{ns}/grid: its publisher needs about");
+    let wanted =
+        format!("not enough shared memory for topic floe/{ns}/grid: its publisher needs about");
     assert!(lines[0].contains(&wanted), "{err}");
     assert!(lines[0].contains("/dev/shm has"), "{err}");
 
@@ -42,8 +46,14 @@ fn a_too_small_dev_shm_is_one_clear_line_and_a_clean_stop() {
     let (code, err) = with_small_shm("1M", &up);
     assert_eq!(code, Some(1), "floe up: {err}");
     let last = err.lines().last().unwrap_or_default();
-    assert!(last.starts_with("floe up: error:") && last.contains("not enough shared memory"), "{err}");
-    assert!(!err.contains("SIGBUS") && !err.contains("panicked"), "{err}");
+    assert!(
+        last.starts_with("floe up: error:") && last.contains("not enough shared memory"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("SIGBUS") && !err.contains("panicked"),
+        "{err}"
+    );
     // and with room, the same stack runs its episode
     let (code, err) = with_small_shm("16M", &up);
     assert_eq!(code, Some(0), "floe up with 16 MiB: {err}");

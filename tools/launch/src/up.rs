@@ -321,6 +321,10 @@ pub enum UpError {
     #[error("{0}")]
     Policy(#[from] floe_policy::file::PolicyFileError),
     /// The scenario loads but floe-slam would refuse it.
+    #[error(
+        "scenario {scenario}: no collision-free route from start to goal for the robot's footprint (`floe scenario show` draws it)"
+    )]
+    NoRoute { scenario: String },
     #[error("scenario {scenario}: floe-slam refuses it: {cause}")]
     ScenarioRefused {
         scenario: String,
@@ -410,6 +414,13 @@ pub fn check_options(opts: &UpOptions) -> Result<Scenario, UpError> {
         cause,
     })?;
     floe_policy::load_policy(&opts.policy)?;
+    // As `floe scenario check` and `floe eval`: an episode that cannot reach its goal is
+    // refused, not run to its timeout.
+    if sim::path::shortest_path(&scenario).is_none() {
+        return Err(UpError::NoRoute {
+            scenario: opts.scenario.clone(),
+        });
+    }
     Ok(scenario)
 }
 
