@@ -11,6 +11,9 @@
 //! procs.spawn("floe-drive", &["--scenario", "club-room"]);
 //! ```
 
+mod largest_alloc;
+pub use largest_alloc::{LargestAlloc, largest_allocation, reset_largest_allocation};
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -3,39 +3,13 @@
 //! allocator holds the largest single allocation), and what they accept is within the
 //! limits every process checks, so it runs.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use floe_policy::file::PolicyFile;
 use proptest::prelude::*;
 use sim::scenario::Scenario;
 use sim::world::World;
 
-/// The system allocator, keeping the largest single request.
-struct LargestAlloc;
-
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; only records the request size.
-unsafe impl GlobalAlloc for LargestAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        // SAFETY: the caller's layout contract is passed on as it is.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `alloc` above with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LARGEST.fetch_max(new_size, Ordering::Relaxed);
-        // SAFETY: as for `alloc` and `dealloc`.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOC: LargestAlloc = LargestAlloc;
+static ALLOC: floe_tests::LargestAlloc = floe_tests::LargestAlloc;
 
 /// No reader may allocate more than this at once for a file of a few KiB.
 const MAX_ONE_ALLOCATION: usize = 64 << 20;
@@ -202,7 +176,7 @@ proptest! {
                 prop_assert!(!line.contains('\n'), "one line: {line}");
             }
         }
-        prop_assert!(LARGEST.load(Ordering::Relaxed) < MAX_ONE_ALLOCATION);
+        prop_assert!(floe_tests::largest_allocation() < MAX_ONE_ALLOCATION);
     }
 }
 
@@ -295,6 +269,6 @@ proptest! {
                 prop_assert!(!line.contains('\n'), "one line: {line}");
             }
         }
-        prop_assert!(LARGEST.load(Ordering::Relaxed) < MAX_ONE_ALLOCATION);
+        prop_assert!(floe_tests::largest_allocation() < MAX_ONE_ALLOCATION);
     }
 }

@@ -27,12 +27,12 @@
 
 use core::fmt;
 
-use iceoryx2::node::NodeView;
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 
+use super::discovery::ServiceNode;
 use super::{FloeNode, Ipc, iox};
 use crate::topics::Namespace;
 
@@ -173,25 +173,17 @@ impl FloeNode {
 
     /// Who holds the claim `name`, as `floe-sim, pid 4242` (best effort).
     fn claim_holder(&self, name: &ServiceName) -> String {
-        let own = *self.node.id();
-        let details = iox(|| Ipc::details(name, self.config(), MessagingPattern::Event));
-        let holders: Vec<String> = match details {
-            Ok(Some(details)) => details
-                .dynamic_details
-                .map(|d| d.nodes)
-                .unwrap_or_default()
-                .iter()
-                .filter_map(|n| match n {
-                    NodeState::Alive(v) if *v.id() != own => {
-                        Some(v.details().as_ref().map_or("a process".to_owned(), |d| {
-                            format!("{}, pid {}", d.name().as_str(), d.process_id().value())
-                        }))
-                    }
-                    _ => None,
-                })
-                .collect(),
-            _ => Vec::new(),
-        };
+        let nodes = self
+            .nodes_of(name, MessagingPattern::Event)
+            .unwrap_or_default();
+        let holders: Vec<String> = nodes
+            .iter()
+            .filter_map(|n| match n {
+                ServiceNode::Alive { name, pid } => Some(format!("{name}, pid {pid}")),
+                ServiceNode::Unreadable => Some("a process".to_owned()),
+                ServiceNode::Dead => None,
+            })
+            .collect();
         if holders.is_empty() {
             "another process".to_owned()
         } else {

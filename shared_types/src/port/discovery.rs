@@ -164,21 +164,23 @@ impl FloeNode {
     /// the order iceoryx2 lists them; empty while the service does not exist.
     pub fn service_nodes(&self, path: ServicePath) -> Result<Vec<ServiceNode>, DiscoveryError> {
         let name = FloeNode::service_name(path);
-        let details =
-            iox(|| Ipc::details(&name, self.config(), MessagingPattern::PublishSubscribe))
-                .map_err(|source| DiscoveryError::ServiceDetails {
-                    service: path,
-                    source,
-                })?;
-        let Some(details) = details else {
+        self.nodes_of(&name, MessagingPattern::PublishSubscribe)
+            .map_err(|source| DiscoveryError::ServiceDetails {
+                service: path,
+                source,
+            })
+    }
+
+    /// The nodes that have the service `name` of `pattern` open, this node excluded; empty
+    /// while no such service exists.
+    pub(super) fn nodes_of(
+        &self,
+        name: &ServiceName,
+        pattern: MessagingPattern,
+    ) -> Result<Vec<ServiceNode>, ServiceDetailsError> {
+        let Some(details) = iox(|| Ipc::details(name, self.config(), pattern))? else {
             return Ok(Vec::new());
         };
-        if !matches!(
-            details.static_details.messaging_pattern(),
-            StaticPattern::PublishSubscribe(_)
-        ) {
-            return Ok(Vec::new());
-        }
         let own = *self.node.id();
         Ok(details
             .dynamic_details

@@ -6,44 +6,14 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use floe_bag::{MAX_RECORD_BYTES, RecordedMessage, read_recording};
 use mcap::Compression;
 use proptest::prelude::*;
 
-/// The system allocator, remembering the largest single allocation.
-struct Largest;
-
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call is forwarded unchanged to the system allocator; only a counter is kept.
-unsafe impl GlobalAlloc for Largest {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        // SAFETY: the caller's contract for `alloc` is the system allocator's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        // SAFETY: as for `alloc`.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` was allocated by the system allocator with `layout`.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LARGEST.fetch_max(new_size, Ordering::Relaxed);
-        // SAFETY: as for `dealloc`, and `new_size` is the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Largest = Largest;
+static ALLOCATOR: floe_tests::LargestAlloc = floe_tests::LargestAlloc;
 
 const ALLOCATION_LIMIT: usize = 64 << 20;
 
@@ -120,9 +90,9 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 /// Reads `bytes` as replay does: no panic, no huge allocation, and a place where it stopped
 /// if it did not read to the end.
 fn read_checked(bytes: &[u8], original: &[RecordedMessage]) {
-    LARGEST.store(0, Ordering::Relaxed);
+    floe_tests::reset_largest_allocation();
     let read = read_recording(bytes, &[]);
-    let largest = LARGEST.load(Ordering::Relaxed);
+    let largest = floe_tests::largest_allocation();
     assert!(
         largest < ALLOCATION_LIMIT,
         "the reader allocated {largest} bytes at once"
@@ -196,9 +166,9 @@ fn a_chunk_claiming_a_huge_size_stops_the_reader_there() {
             chunk.chunk_start_offset as usize + 9 + field
         };
         bytes[at..at + 8].copy_from_slice(&value.to_le_bytes());
-        LARGEST.store(0, Ordering::Relaxed);
+        floe_tests::reset_largest_allocation();
         let read = read_recording(&bytes, &[]).unwrap();
-        assert!(LARGEST.load(Ordering::Relaxed) < ALLOCATION_LIMIT);
+        assert!(floe_tests::largest_allocation() < ALLOCATION_LIMIT);
         let stopped = read.stopped.expect("stopped at the chunk");
         assert_eq!(stopped.offset, chunk.chunk_start_offset, "{stopped}");
         // everything in the chunks before it was read

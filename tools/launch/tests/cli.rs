@@ -2,6 +2,9 @@
 //! refused before anything starts, output to a full device, and the stack dying with a
 //! SIGKILLed `floe up`.
 
+mod common;
+use common::KillOnDrop;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
@@ -280,26 +283,6 @@ fn comm(pid: u32) -> String {
         .unwrap_or_default()
         .trim()
         .to_string()
-}
-
-/// Kills (SIGKILL) these processes when it drops during a panic, so a failing test leaves
-/// nothing behind (after a pass they are gone, and their pids may be someone else's).
-struct KillOnDrop(Vec<u32>);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            return;
-        }
-        for &pid in &self.0 {
-            if let Ok(pid) = i32::try_from(pid) {
-                let _ = nix::sys::signal::kill(
-                    nix::unistd::Pid::from_raw(pid),
-                    nix::sys::signal::Signal::SIGKILL,
-                );
-            }
-        }
-    }
 }
 
 #[test]

@@ -1,5 +1,8 @@
 //! The supervisor with real child processes (small `sh` scripts).
 
+mod common;
+use common::KillOnDrop;
+
 use std::time::{Duration, Instant};
 
 use floe_launch::launch_file::parse;
@@ -346,26 +349,6 @@ fn a_log_dir_that_cannot_be_created_fails_at_start_naming_the_path() {
     assert_eq!(report.exit_code(), 1);
     assert!(report.reason().contains("logs"), "{}", report.reason());
     assert!(!marker.exists(), "nothing was started");
-}
-
-/// Kills (SIGKILL) these processes when it drops during a panic, so a failing test leaves
-/// nothing behind (after a pass they are gone, and their pids may be someone else's).
-struct KillOnDrop(Vec<u32>);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            return;
-        }
-        for &pid in &self.0 {
-            if let Ok(pid) = i32::try_from(pid) {
-                let _ = nix::sys::signal::kill(
-                    nix::unistd::Pid::from_raw(pid),
-                    nix::sys::signal::Signal::SIGKILL,
-                );
-            }
-        }
-    }
 }
 
 /// Whether `pid` is gone (or a zombie nobody reaped yet: it runs no more either).
