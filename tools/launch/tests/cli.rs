@@ -158,11 +158,11 @@ fn floe_up_refuses_a_bad_policy_or_scenario_before_starting_anything() {
     std::fs::write(&empty, "").unwrap();
     let bad_scenario = d.path().join("bad.toml");
     std::fs::write(&bad_scenario, "name = 3\n").unwrap();
-    // A scenario the simulator loads but floe-slam refuses (its LIDAR reaches too far).
+    // A LIDAR that reaches too far: the reader and floe-slam share one table of limits, so
+    // floe up refuses it with the file's line and field before starting anything.
     let far = d.path().join("far.toml");
     let text = sim::builtin::toml("paper-case1").unwrap();
     std::fs::write(&far, format!("{text}\n[lidar]\nrange_max = 5000.0\n")).unwrap();
-    assert!(sim::scenario::Scenario::load(far.to_str().unwrap()).is_ok());
     let ns = unique_ns("precheck");
     for (args, needle) in [
         (
@@ -175,6 +175,7 @@ fn floe_up_refuses_a_bad_policy_or_scenario_before_starting_anything() {
             "bad.toml:1:",
         ),
         (vec!["--scenario", "no-such-scenario"], "no-such-scenario"),
+        (vec!["--scenario", far.to_str().unwrap()], "far.toml:"),
         (vec!["--scenario", far.to_str().unwrap()], "lidar.range_max"),
     ] {
         let t = Instant::now();
