@@ -38,7 +38,7 @@ fn a_second_process_of_a_kind_in_one_namespace_is_refused_and_a_killed_one_frees
         let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
         assert_eq!(lines.len(), 1, "{process}: one line, got {err}");
         let wanted =
-            format!("namespace {ns} already has a running {process} ({process}, pid {pid})");
+            format!("namespace {ns} already has a running {process}, {process} (pid {pid})");
         assert!(
             lines[0].contains(&wanted),
             "{process}: {wanted:?} not in {err}"
@@ -88,7 +88,7 @@ fn a_second_floe_up_in_a_namespace_in_use_starts_nothing() {
     assert_eq!(code, Some(1), "{err}");
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "one line: {err}");
-    let wanted = format!("namespace {ns} already has a running floe-supervisor (floe-launch, pid ");
+    let wanted = format!("namespace {ns} already has a running floe-supervisor, floe-launch (pid ");
     assert!(lines[0].contains(&wanted), "{wanted:?} not in {err}");
     assert!(lines[0].contains("nothing started"), "{err}");
     // the first stack is untouched: still one simulator publishing

@@ -71,14 +71,14 @@ impl Claim {
 pub enum ClaimError {
     /// Another live process holds the role.
     #[error(
-        "namespace {ns} already has a running {role} ({holder}): stop that stack first, or start this one with another --ns"
+        "namespace {ns} already has a running {role}, {holder}: stop that stack first, or start this one with another --ns"
     )]
     Taken {
         /// The namespace.
         ns: Namespace,
         /// The role.
         role: String,
-        /// Who holds it, e.g. `floe-sim, pid 4242`.
+        /// Who holds it, e.g. `floe-sim (pid 4242)`.
         holder: String,
     },
     /// The role is not a valid part of a service name (ASCII letters, digits, `-`, `_`).
@@ -171,24 +171,12 @@ impl FloeNode {
         }
     }
 
-    /// Who holds the claim `name`, as `floe-sim, pid 4242` (best effort).
+    /// Who holds the claim `name`, as `floe-sim (pid 4242)` (best effort).
     fn claim_holder(&self, name: &ServiceName) -> String {
         let nodes = self
             .nodes_of(name, MessagingPattern::Event)
             .unwrap_or_default();
-        let holders: Vec<String> = nodes
-            .iter()
-            .filter_map(|n| match n {
-                ServiceNode::Alive { name, pid } => Some(format!("{name}, pid {pid}")),
-                ServiceNode::Unreadable => Some("a process".to_owned()),
-                ServiceNode::Dead => None,
-            })
-            .collect();
-        if holders.is_empty() {
-            "another process".to_owned()
-        } else {
-            holders.join("; ")
-        }
+        ServiceNode::describe(&nodes).unwrap_or_else(|| "another process".to_owned())
     }
 }
 

@@ -64,6 +64,22 @@ pub enum ServiceNode {
     Dead,
 }
 
+impl ServiceNode {
+    /// The live ones of `nodes` as one readable list, `floe-drive (pid 12), floe-slam (pid
+    /// 13)`; `None` if there is none.
+    pub fn describe(nodes: &[ServiceNode]) -> Option<String> {
+        let names: Vec<String> = nodes
+            .iter()
+            .filter_map(|n| match n {
+                ServiceNode::Alive { name, pid } => Some(format!("{name} (pid {pid})")),
+                ServiceNode::Unreadable => Some("a process with unreadable details".into()),
+                ServiceNode::Dead => None,
+            })
+            .collect();
+        (!names.is_empty()).then(|| names.join(", "))
+    }
+}
+
 /// Live port counts of a service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PortCounts {

@@ -52,20 +52,7 @@ pub struct LiveTopic {
 impl LiveTopic {
     /// The processes as one readable list: `floe-drive (pid 12), ...`.
     pub fn processes(&self) -> String {
-        let names: Vec<String> = self
-            .nodes
-            .iter()
-            .filter_map(|n| match n {
-                ServiceNode::Alive { name, pid } => Some(format!("{name} (pid {pid})")),
-                ServiceNode::Unreadable => Some("a process with unreadable details".into()),
-                ServiceNode::Dead => None,
-            })
-            .collect();
-        if names.is_empty() {
-            "an unknown process".into()
-        } else {
-            names.join(", ")
-        }
+        ServiceNode::describe(&self.nodes).unwrap_or_else(|| "an unknown process".into())
     }
 }
 

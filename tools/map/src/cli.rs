@@ -110,10 +110,13 @@ mod tests {
     fn checks() {
         let parse = |extra: &[&str]| Args::parse_from(["floe map"].iter().chain(extra));
         assert!(parse(&[]).check().is_ok());
-        assert!(matches!(
-            parse(&["--timeout", "0"]).check(),
-            Err(MapError::Timeout(_))
-        ));
+        // durations are bounded where they are parsed
+        for t in ["0", "-1", "1e300", "NaN"] {
+            assert!(
+                Args::try_parse_from(["floe map", "--timeout", t]).is_err(),
+                "{t}"
+            );
+        }
         assert!(matches!(
             parse(&["--interval", "0.01"]).check(),
             Err(MapError::Interval(_))
