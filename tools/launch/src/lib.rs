@@ -7,7 +7,6 @@
 //!   line, a summary and a trajectory picture (feature `up`, on by default).
 //! - [`process`]: one child process in its own process group, and the one way to stop
 //!   processes (SIGINT -> SIGTERM -> SIGKILL, reaped).
-//! - [`output`]: checked printing (lost output is an error, not a silent success).
 //! - [`stack`]: the four floe processes started from a program (tests, `floe eval --ipc`,
 //!   `floe bench`): lockstep episodes with typed summaries and trajectories.
 //!
@@ -18,7 +17,6 @@
 //! ```
 
 pub mod launch_file;
-pub mod output;
 pub mod process;
 pub mod stack;
 pub mod supervisor;

@@ -26,8 +26,8 @@ use sim::episode::Outcome;
 use sim::geometry::Vec2;
 use sim::scenario::Scenario;
 
-use crate::output::{OutputError, print_stderr, print_stdout};
 use crate::supervisor::RunOutcome;
+use floe_runtime::output::{OutputError, print_stderr, print_stdout};
 
 /// `floe up`'s settings (its flags).
 #[derive(Debug, Clone, PartialEq)]

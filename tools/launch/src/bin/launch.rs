@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use floe_launch::output::{OutputError, print_stderr, print_stdout, report_error, write_text};
 use floe_launch::{DEFAULT_LAUNCH, launch_file, supervisor};
+use floe_runtime::output::{OutputError, print_stderr, print_stdout, report_error, write_text_to};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -48,7 +48,7 @@ enum LaunchError {
 }
 
 fn main() -> ExitCode {
-    let args = match floe_launch::output::parse_args::<Args>("floe launch") {
+    let args = match floe_runtime::output::parse_args::<Args>("floe launch") {
         Ok(a) => a,
         Err(code) => return code,
     };
@@ -63,7 +63,7 @@ fn main() -> ExitCode {
 
 fn launch(args: &Args) -> Result<ExitCode, LaunchError> {
     if args.print_default {
-        write_text(&mut std::io::stdout().lock(), "stdout", DEFAULT_LAUNCH)?;
+        write_text_to(&mut std::io::stdout().lock(), "stdout", DEFAULT_LAUNCH)?;
         return Ok(ExitCode::SUCCESS);
     }
     let Some(file) = &args.file else {

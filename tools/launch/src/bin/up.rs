@@ -49,7 +49,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = match floe_launch::output::parse_args::<Args>("floe up") {
+    let args = match floe_runtime::output::parse_args::<Args>("floe up") {
         Ok(a) => a,
         Err(code) => return code,
     };
@@ -71,7 +71,7 @@ fn main() -> ExitCode {
     match up::run(&opts, &display, &shutdown) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            floe_launch::output::report_error("floe up", &e);
+            floe_runtime::output::report_error("floe up", &e);
             ExitCode::from(e.exit_code())
         }
     }
