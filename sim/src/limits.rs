@@ -115,14 +115,6 @@ impl Limit {
         }
     }
 
-    /// The error for `value` under this limit, named `field` (e.g. `person[2].speed`).
-    pub fn error_as(&self, field: &'static str, value: f32) -> LimitError {
-        LimitError {
-            field,
-            ..self.error(value)
-        }
-    }
-
     fn error(&self, value: f32) -> LimitError {
         LimitError {
             field: self.field,

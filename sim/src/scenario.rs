@@ -252,7 +252,7 @@ impl Checker<'_> {
         }
     }
 
-    /// The value within `limit`, reported under `field`.
+    /// The value within `limit`, reported under `field` (e.g. `person[2].speed`).
     fn within(
         &self,
         span: &std::ops::Range<usize>,
@@ -260,11 +260,9 @@ impl Checker<'_> {
         field: impl Fn() -> String,
         value: f32,
     ) -> Result<(), ScenarioError> {
-        if limit.contains(value) {
-            Ok(())
-        } else {
-            Err(self.limit(span, field(), &limit.error_as(limit.field, value)))
-        }
+        limit
+            .check(value)
+            .map_err(|e| self.limit(span, field(), &e))
     }
 
     fn limit(&self, span: &std::ops::Range<usize>, field: String, e: &LimitError) -> ScenarioError {

@@ -11,7 +11,9 @@
 //! procs.spawn("floe-drive", &["--scenario", "club-room"]);
 //! ```
 
+mod background;
 mod largest_alloc;
+pub use background::Background;
 pub use largest_alloc::{LargestAlloc, largest_allocation, reset_largest_allocation};
 
 use std::collections::HashMap;

@@ -10,8 +10,6 @@ use std::any::Any;
 use std::io::Cursor;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use floe_bag::{RecordingWriter, message_json, read_recording};
@@ -319,18 +317,16 @@ fn replay_into_a_live_namespace_is_refused_and_forced_replays_only_view_topics()
 }
 
 /// Publishes scans in `ns` until dropped.
+/// Runs until dropped.
 struct ScanSource {
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    _thread: floe_tests::Background,
 }
 
 impl ScanSource {
     fn start(ns: &str, period: Duration) -> Self {
         let ns = Namespace::new(ns).unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let s = stop.clone();
         let (ready, is_ready) = std::sync::mpsc::channel();
-        let thread = std::thread::spawn(move || {
+        let thread = floe_tests::Background::spawn(0, move |stop| {
             // iceoryx2 ports stay on the thread that opened them
             let node = FloeNode::builder("test-scan-source")
                 .namespace(ns)
@@ -339,7 +335,7 @@ impl ScanSource {
             let publisher = node.publisher::<LaserScan>().unwrap();
             ready.send(()).unwrap();
             let mut i = 0u64;
-            while !s.load(Ordering::Relaxed) {
+            while !stop() {
                 let mut scan = LaserScan {
                     range_min: 0.1,
                     range_max: 10.0,
@@ -357,19 +353,7 @@ impl ScanSource {
             }
         });
         is_ready.recv().expect("the scan publisher opens");
-        Self {
-            stop,
-            thread: Some(thread),
-        }
-    }
-}
-
-impl Drop for ScanSource {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        Self { _thread: thread }
     }
 }
 

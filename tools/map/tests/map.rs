@@ -2,8 +2,6 @@
 //! origin, its straight-ahead trajectory blocked, a goal), as a PNG and as text.
 
 use std::process::{Command, Output, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use floe_tests::{temp_dir, unique_ns};
@@ -34,90 +32,73 @@ fn map(args: &[&str]) -> Output {
 }
 
 /// Publishes a fixed scene in `ns` every 20 ms until dropped.
+/// Runs until dropped.
 struct Scene {
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    _thread: floe_tests::Background,
 }
 
 impl Scene {
     fn start(ns: &str) -> Self {
         let ns = Namespace::new(ns).unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .stack_size(8 << 20)
-            .spawn(move || {
-                let node = FloeNode::builder("test-scene")
-                    .namespace(ns)
-                    .create()
-                    .unwrap();
-                let grid = node.publisher::<OccupancyGrid>().unwrap();
-                let pose = node.publisher_on::<Pose2D>(Topic::PoseEstimate).unwrap();
-                let occ = node.publisher::<TrajectoryOccupancy>().unwrap();
-                let goal = node.publisher::<Goal>().unwrap();
-                let action = node.publisher::<Action>().unwrap();
-                while !flag.load(Ordering::Relaxed) {
-                    let h = Header::at(monotonic_ns());
-                    grid.publish_with(|g| {
-                        g.header = h;
-                        g.set_geometry(0.05, -6.4, -6.4);
-                        for iy in 0..256 {
-                            for ix in 0..256 {
-                                let (x, y) = g.cell_center(ix, iy);
-                                let v = if (1.0..1.5).contains(&x) && (0.0..0.5).contains(&y) {
-                                    60
-                                } else if x.abs() < 3.0 && y.abs() < 3.0 {
-                                    -40
-                                } else {
-                                    0
-                                };
-                                *g.cell_mut(ix, iy).unwrap() = v;
-                            }
+        let thread = floe_tests::Background::spawn(8 << 20, move |stop| {
+            let node = FloeNode::builder("test-scene")
+                .namespace(ns)
+                .create()
+                .unwrap();
+            let grid = node.publisher::<OccupancyGrid>().unwrap();
+            let pose = node.publisher_on::<Pose2D>(Topic::PoseEstimate).unwrap();
+            let occ = node.publisher::<TrajectoryOccupancy>().unwrap();
+            let goal = node.publisher::<Goal>().unwrap();
+            let action = node.publisher::<Action>().unwrap();
+            while !stop() {
+                let h = Header::at(monotonic_ns());
+                grid.publish_with(|g| {
+                    g.header = h;
+                    g.set_geometry(0.05, -6.4, -6.4);
+                    for iy in 0..256 {
+                        for ix in 0..256 {
+                            let (x, y) = g.cell_center(ix, iy);
+                            let v = if (1.0..1.5).contains(&x) && (0.0..0.5).contains(&y) {
+                                60
+                            } else if x.abs() < 3.0 && y.abs() < 3.0 {
+                                -40
+                            } else {
+                                0
+                            };
+                            *g.cell_mut(ix, iy).unwrap() = v;
                         }
-                    })
-                    .unwrap();
-                    pose.publish(&Pose2D {
+                    }
+                })
+                .unwrap();
+                pose.publish(&Pose2D {
+                    header: h,
+                    ..Pose2D::default()
+                })
+                .unwrap();
+                occ.publish(&TrajectoryOccupancy {
+                    header: h,
+                    priority: [0.1, 0.1, 1.0, 0.1, 0.0],
+                    support: [0.2; 5],
+                })
+                .unwrap();
+                goal.publish(&Goal {
+                    header: h,
+                    x: 3.0,
+                    y: 2.0,
+                })
+                .unwrap();
+                action
+                    .publish(&Action {
                         header: h,
-                        ..Pose2D::default()
+                        index: 4,
+                        shield_mask: 1 << 2,
+                        ..Action::default()
                     })
                     .unwrap();
-                    occ.publish(&TrajectoryOccupancy {
-                        header: h,
-                        priority: [0.1, 0.1, 1.0, 0.1, 0.0],
-                        support: [0.2; 5],
-                    })
-                    .unwrap();
-                    goal.publish(&Goal {
-                        header: h,
-                        x: 3.0,
-                        y: 2.0,
-                    })
-                    .unwrap();
-                    action
-                        .publish(&Action {
-                            header: h,
-                            index: 4,
-                            shield_mask: 1 << 2,
-                            ..Action::default()
-                        })
-                        .unwrap();
-                    std::thread::sleep(Duration::from_millis(20));
-                }
-            })
-            .unwrap();
-        Self {
-            stop,
-            thread: Some(thread),
-        }
-    }
-}
-
-impl Drop for Scene {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        });
+        Self { _thread: thread }
     }
 }
 
