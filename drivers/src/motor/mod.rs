@@ -1,0 +1,1 @@
+//! ROSArduinoBridge (filled in by the motor work).

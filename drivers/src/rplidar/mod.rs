@@ -1,0 +1,1 @@
+//! RPLIDAR (filled in by the RPLIDAR work).

@@ -1,0 +1,1 @@
+//! Serial ports (filled in by the RPLIDAR work).
