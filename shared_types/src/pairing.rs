@@ -63,16 +63,33 @@ impl<T: Copy, const N: usize> OriginRing<T, N> {
     /// the one with the greatest origin before it; `None` if every value kept is newer (or
     /// none is). Of equal origins the one pushed last wins.
     pub fn at_or_before(&self, origin: u64) -> Option<&T> {
-        let mut best: Option<(u64, usize)> = None;
+        self.entry_at_or_before(origin).map(|(_, v)| v)
+    }
+
+    /// [`OriginRing::at_or_before`] with the origin the value was kept under.
+    pub fn entry_at_or_before(&self, origin: u64) -> Option<(u64, &T)> {
         // oldest to newest, so that a later push of the same origin replaces an earlier one
+        self.best(|o, best| o <= origin && best.is_none_or(|b| o >= b))
+    }
+
+    /// The value with the smallest origin at or after `origin`, with that origin; `None` if
+    /// every value kept is older (or none is). Of equal origins the one pushed last wins.
+    /// With [`OriginRing::entry_at_or_before`] it brackets a stamp, for interpolation.
+    pub fn entry_at_or_after(&self, origin: u64) -> Option<(u64, &T)> {
+        self.best(|o, best| o >= origin && best.is_none_or(|b| o <= b))
+    }
+
+    /// The slot that `better(origin, best so far)` picks, oldest to newest.
+    fn best(&self, better: impl Fn(u64, Option<u64>) -> bool) -> Option<(u64, &T)> {
+        let mut best: Option<(u64, usize)> = None;
         for k in 0..self.len {
             let slot = (self.next + N - self.len + k) % N;
             let o = self.origins[slot];
-            if o <= origin && best.is_none_or(|(b, _)| o >= b) {
+            if better(o, best.map(|(b, _)| b)) {
                 best = Some((o, slot));
             }
         }
-        best.map(|(_, slot)| &self.values[slot])
+        best.map(|(o, slot)| (o, &self.values[slot]))
     }
 
     /// The origin of the value pushed last, if any.
@@ -110,6 +127,11 @@ mod tests {
         assert_eq!(r.at_or_before(15), None);
         r.push(40, 5);
         assert_eq!(r.at_or_before(40), Some(&5));
+        // kept now: 20, 40 (4), 40 (5)
+        assert_eq!(r.entry_at_or_after(21), Some((40, &5)));
+        assert_eq!(r.entry_at_or_after(15), Some((20, &2)));
+        assert_eq!(r.entry_at_or_after(41), None);
+        assert_eq!(r.entry_at_or_before(39), Some((20, &2)));
         r.clear();
         assert!(r.is_empty() && r.at_or_before(40).is_none());
     }

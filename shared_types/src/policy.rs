@@ -62,7 +62,8 @@ pub struct Action {
     /// Common header (origin: the scan the decision was based on).
     #[cfg_attr(feature = "wire", serde(alias = "floe_header"))]
     pub header: Header,
-    /// The chosen action, `< ACTIONS`.
+    /// The chosen action, `< ACTIONS`, or [`Action::HOLD`] (stand still: at the goal, or no
+    /// goal to drive to).
     pub index: u32,
     /// Bit `a` set: action `a` was masked by the safety shield.
     pub shield_mask: u32,
@@ -87,6 +88,19 @@ pub struct Action {
 const _: () = assert!(size_of::<Action>() == 64 && align_of::<Action>() == 8);
 
 impl Action {
+    /// The index of "stand still" (v = omega = 0): the robot is at its goal, or the goal was
+    /// cleared, and the policy waits for the next one.
+    pub const HOLD: u32 = ACTIONS as u32;
+
+    /// The "stand still" decision, with its header.
+    pub fn hold(header: Header) -> Self {
+        Self {
+            header,
+            index: Self::HOLD,
+            ..Self::default()
+        }
+    }
+
     /// Whether the safety shield masked action `a`.
     pub fn is_masked(&self, a: usize) -> bool {
         a < ACTIONS && self.shield_mask & (1 << a) != 0

@@ -74,3 +74,31 @@ pub struct Goal {
 }
 
 const _: () = assert!(size_of::<Goal>() == 40 && align_of::<Goal>() == 8);
+
+impl Goal {
+    /// A goal to drive to.
+    pub const fn at(header: Header, x: f64, y: f64) -> Self {
+        Self { header, x, y }
+    }
+
+    /// "No goal": the policy stops the robot and waits for the next goal (`floe goal
+    /// --clear`). Written as both coordinates NaN, a value no real goal has.
+    pub const fn cleared(header: Header) -> Self {
+        Self {
+            header,
+            x: f64::NAN,
+            y: f64::NAN,
+        }
+    }
+
+    /// Whether this is the "no goal" sample of [`Goal::cleared`].
+    pub fn is_clear(&self) -> bool {
+        self.x.is_nan() && self.y.is_nan()
+    }
+
+    /// Whether this is a goal to drive to (both coordinates finite). A sample that is
+    /// neither this nor [`Goal::is_clear`] (one coordinate NaN or infinite) is malformed.
+    pub fn is_target(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+}

@@ -171,6 +171,13 @@ impl Odometry {
         self.pose()
     }
 
+    /// Forgets the previous counters, so the next update only latches them again: after a
+    /// motor controller reconnected (its counters may have been reset or jumped).
+    pub fn relatch(&mut self) {
+        self.last = None;
+        self.delta = (0.0, 0.0);
+    }
+
     /// The current estimate.
     pub fn pose(&self) -> Pose2 {
         Pose2::new(self.x as f32, self.y as f32, self.theta as f32)

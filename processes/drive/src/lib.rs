@@ -112,6 +112,12 @@ impl Drive {
         self.odometry.update(&self.robot, ticks)
     }
 
+    /// The encoder counters start again (a motor controller reconnected): the next counts
+    /// are a new baseline, not motion.
+    pub fn relatch_encoders(&mut self) {
+        self.odometry.relatch();
+    }
+
     /// A new episode: dead reckoning restarts at `start` (the initial pose is given, as
     /// `initialpose` is in ROS), the wheels start from rest and no action is pending. A
     /// latched e-stop stays latched.
@@ -120,6 +126,11 @@ impl Drive {
             estop: self.estop,
             ..Self::new(self.robot, self.config, start)
         };
+    }
+
+    /// The robot the drive drives.
+    pub fn robot(&self) -> &RobotParams {
+        &self.robot
     }
 
     pub fn odometry(&self) -> &Odometry {

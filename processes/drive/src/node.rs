@@ -56,6 +56,9 @@ pub struct DriveNode {
     now_s: f64,
     /// The control period, seconds (dt of the newest `wheel_ticks`).
     dt_s: f32,
+    /// The previous reading of a motor controller's counters and its host stamp.
+    last_counts: Option<EncoderTicks>,
+    last_reading_ns: Option<u64>,
 }
 
 impl DriveNode {
@@ -69,6 +72,8 @@ impl DriveNode {
             truth: None,
             now_s: 0.0,
             dt_s,
+            last_counts: None,
+            last_reading_ns: None,
         }
     }
 
@@ -114,6 +119,47 @@ impl DriveNode {
         odom.v = ds / dt;
         odom.omega = dtheta / dt;
         self.watchdog()
+    }
+
+    /// Encoder counts read from a motor controller at host time `stamp_ns` (monotonic):
+    /// writes the `odom` sample (a chain of its own, stamped at the reading) into `odom`
+    /// and returns `false` if the counts moved further than the wheels can turn since the
+    /// previous reading (a garbled reply or a reset controller): then nothing is
+    /// integrated, the counts become the new baseline and `odom` holds the pose as it was.
+    pub fn on_encoders(&mut self, counts: EncoderTicks, stamp_ns: u64, odom: &mut Pose2D) -> bool {
+        let dt = match self.last_reading_ns {
+            Some(prev) if stamp_ns > prev => (stamp_ns - prev) as f64 * 1e-9,
+            _ => 0.0,
+        };
+        self.last_reading_ns = Some(stamp_ns);
+        let plausible = self.last_counts.is_none_or(|prev| {
+            let robot = self.drive.robot();
+            // rad per tick * ticks = wheel rotation; allow twice the top speed plus a tick
+            let per_tick = std::f64::consts::TAU / robot.ticks_per_rev as f64;
+            let most = 2.0 * robot.max_wheel_speed as f64 * dt / per_tick + 2.0;
+            (counts.left - prev.left).unsigned_abs() as f64 <= most
+                && (counts.right - prev.right).unsigned_abs() as f64 <= most
+        });
+        self.last_counts = Some(counts);
+        if !plausible {
+            self.drive.relatch_encoders();
+        }
+        self.drive.on_ticks(counts);
+        let (ds, dtheta) = if plausible { self.drive.odometry().delta } else { (0.0, 0.0) };
+        let (x, y, theta) = self.drive.odometry().pose_f64();
+        odom.header = Header::at(stamp_ns);
+        odom.x = x;
+        odom.y = y;
+        odom.theta = theta;
+        (odom.v, odom.omega) = if dt > 0.0 { (ds / dt, dtheta / dt) } else { (0.0, 0.0) };
+        plausible
+    }
+
+    /// The motor controller reconnected: its next counts are a new baseline.
+    pub fn relatch_encoders(&mut self) {
+        self.last_counts = None;
+        self.last_reading_ns = None;
+        self.drive.relatch_encoders();
     }
 
     /// The host clock at `now_s` (seconds, any steady origin), for a drive whose clock no
@@ -318,5 +364,34 @@ mod tests {
         assert!((odom.v - expect).abs() < 1e-3, "{} vs {expect}", odom.v);
         assert!(odom.omega.abs() < 1e-9);
         assert_eq!(odom.header.origin_stamp_ns, 5);
+    }
+
+    #[test]
+    fn encoder_readings_give_odometry_on_the_host_clock_and_refuse_jumps() {
+        let mut n = node();
+        let r = RobotParams::default();
+        let mut odom = Pose2D::default();
+        let counts = |l, r| EncoderTicks { left: l, right: r };
+        assert!(n.on_encoders(counts(5000, 5000), 1_000_000_000, &mut odom));
+        assert_eq!((odom.x, odom.v), (0.0, 0.0), "the first reading is the baseline");
+        // 40 ticks in 1/30 s on both wheels: straight ahead
+        let t1 = 1_000_000_000 + 33_333_333;
+        assert!(n.on_encoders(counts(5040, 5040), t1, &mut odom));
+        let ds = r.metres_per_tick() * 40.0;
+        assert!((odom.x - ds).abs() < 1e-9 && odom.y.abs() < 1e-12);
+        assert!((odom.v - ds / 0.033_333_333).abs() < 1e-3);
+        assert_eq!(odom.header.stamp_ns, t1);
+        assert_eq!(odom.header.origin_stamp_ns, t1);
+        // a jump no wheel can make in 1/30 s: refused, the pose stays, a new baseline
+        let t2 = t1 + 33_333_333;
+        assert!(!n.on_encoders(counts(900_000, 5080), t2, &mut odom));
+        assert!((odom.x - ds).abs() < 1e-9 && odom.v == 0.0);
+        let t3 = t2 + 33_333_333;
+        assert!(n.on_encoders(counts(900_040, 5120), t3, &mut odom));
+        assert!((odom.x - 2.0 * ds).abs() < 1e-9, "{}", odom.x);
+        // a reconnect: the next counts are a baseline again
+        n.relatch_encoders();
+        assert!(n.on_encoders(counts(0, 0), t3 + 1000, &mut odom));
+        assert!((odom.x - 2.0 * ds).abs() < 1e-9);
     }
 }

@@ -39,6 +39,10 @@ struct Args {
     /// The shield's Priority occupancy threshold, in [0, 1].
     #[arg(long, default_value_t = DEFAULT_PRIORITY_THRESHOLD, value_parser = unit_interval_f32)]
     shield_threshold: f32,
+    /// Stop on arrival (within the scenario's goal tolerance) and stand still until the next
+    /// goal, as on a robot; in the simulator the episode ends at the goal instead.
+    #[arg(long)]
+    hold_at_goal: bool,
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
@@ -48,6 +52,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         priority_threshold: args.shield_threshold,
     });
     let mut decide = PolicyNode::new(policy, scenario.lidar, shield);
+    if args.hold_at_goal {
+        decide = decide.hold_at_goal(scenario.goal_tolerance);
+    }
     let node = FloeNode::builder("floe-policy")
         .namespace(args.common.namespace()?)
         .create()?;

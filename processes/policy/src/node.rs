@@ -6,6 +6,12 @@
 //! the inputs run on clocks of their own, the newest of each at or before the occupancy's
 //! origin. Until a goal, a scan and a pose estimate are there it decides nothing.
 //!
+//! On a robot ([`PolicyNode::hold_at_goal`]) the node also stops on arrival: once the pose
+//! estimate is within the tolerance of the goal it answers [`Action::hold`] (stand still)
+//! until the next goal comes, and a cleared goal ([`Goal::cleared`], `floe goal --clear`)
+//! holds the robot too. In the simulator the episode ends at the goal instead, so this is
+//! off there and the lockstep decisions stay what they were.
+//!
 //! Nothing allocates per call.
 //!
 //! ```
@@ -44,6 +50,10 @@ pub struct PolicyNode {
     lidar: LidarParams,
     shield: Option<ShieldParams>,
     goal: Option<Vec2>,
+    /// The goal tolerance, metres, when the node stops on arrival.
+    hold_tolerance: Option<f32>,
+    /// Whether the robot reached the current goal (or it was cleared): hold until the next.
+    holding: bool,
     scans: Box<OriginRing<[f32; SCAN_BEAMS], INPUTS_KEPT>>,
     poses: OriginRing<Pose2, INPUTS_KEPT>,
 }
@@ -56,9 +66,18 @@ impl PolicyNode {
             lidar,
             shield,
             goal: None,
+            hold_tolerance: None,
+            holding: false,
             scans: Box::new(OriginRing::new([f32::INFINITY; SCAN_BEAMS])),
             poses: OriginRing::new(Pose2::default()),
         }
+    }
+
+    /// Stops on arrival (within `tolerance` metres of the goal) and on a cleared goal, and
+    /// holds until the next goal: the robot's behaviour, where no episode ends at the goal.
+    pub fn hold_at_goal(mut self, tolerance: f32) -> Self {
+        self.hold_tolerance = Some(tolerance);
+        self
     }
 
     /// A `scan` sample.
@@ -74,10 +93,15 @@ impl PolicyNode {
         self.poses.push(pose.header.origin_stamp_ns, p);
     }
 
-    /// A `goal` sample; a non-finite goal is ignored (the previous one stays).
+    /// A `goal` sample: a target replaces the goal (and ends a hold); a cleared goal removes
+    /// it; a malformed one (a single NaN or an infinity) is ignored, the previous one stays.
     pub fn on_goal(&mut self, goal: &Goal) {
-        if goal.x.is_finite() && goal.y.is_finite() {
+        if goal.is_target() {
             self.goal = Some(Vec2::new(goal.x as f32, goal.y as f32));
+            self.holding = false;
+        } else if goal.is_clear() {
+            self.goal = None;
+            self.holding = true;
         }
     }
 
@@ -85,8 +109,18 @@ impl PolicyNode {
     /// or a scan or pose estimate at or before its origin, is missing.
     pub fn on_trajectory_occupancy(&mut self, occupancy: &TrajectoryOccupancy) -> Option<Action> {
         let origin = occupancy.header.origin_stamp_ns;
+        let header = Header::caused_by(monotonic_ns(), &occupancy.header);
+        if self.holding && self.hold_tolerance.is_some() {
+            return Some(Action::hold(header));
+        }
         let goal = self.goal?;
         let pose = *self.poses.at_or_before(origin)?;
+        if let Some(tolerance) = self.hold_tolerance
+            && pose.distance_to(goal) <= tolerance
+        {
+            self.holding = true;
+            return Some(Action::hold(header));
+        }
         let scan = self.scans.at_or_before(origin)?;
         let d = crate::decide_from_scan(
             &self.policy,
@@ -97,7 +131,7 @@ impl PolicyNode {
             (&occupancy.priority, &occupancy.support),
             self.shield,
         );
-        Some(d.to_action(Header::caused_by(monotonic_ns(), &occupancy.header)))
+        Some(d.to_action(header))
     }
 
     pub fn policy(&self) -> &Policy {
@@ -177,6 +211,45 @@ mod tests {
             n.on_trajectory_occupancy(&occupancy(99, [0.0; 5]))
                 .is_none()
         );
+    }
+
+    #[test]
+    fn holds_at_the_goal_until_the_next_one() {
+        let mut n = node().hold_at_goal(0.3);
+        n.on_goal(&goal()); // (6, 1)
+        n.on_scan(&scan(100, 5.0));
+        n.on_pose_estimate(&pose(100, 1.0));
+        let far = n.on_trajectory_occupancy(&occupancy(100, [0.0; 5])).unwrap();
+        assert!(far.index < Action::HOLD && far.v > 0.0);
+        // within the tolerance: stand still, and keep standing even if the pose drifts out
+        n.on_scan(&scan(200, 5.0));
+        n.on_pose_estimate(&pose(200, 5.8));
+        let at = n.on_trajectory_occupancy(&occupancy(200, [0.0; 5])).unwrap();
+        assert_eq!((at.index, at.v, at.omega), (Action::HOLD, 0.0, 0.0));
+        assert_eq!(at.header.origin_stamp_ns, 200);
+        n.on_pose_estimate(&pose(300, 5.0));
+        let still = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        assert_eq!(still.index, Action::HOLD);
+        // a new goal: drive again; a cleared goal: hold; a malformed one changes nothing
+        n.on_goal(&Goal::at(Header::at(301), 1.0, 1.0));
+        let back = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        assert!(back.index < Action::HOLD);
+        n.on_goal(&Goal::at(Header::at(302), f64::NAN, 1.0));
+        let same = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        assert_eq!(same.q_values, back.q_values);
+        n.on_goal(&Goal::cleared(Header::at(303)));
+        let cleared = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        assert_eq!(cleared.index, Action::HOLD);
+    }
+
+    #[test]
+    fn without_hold_a_goal_reached_is_still_driven_to() {
+        let mut n = node();
+        n.on_goal(&goal());
+        n.on_scan(&scan(200, 5.0));
+        n.on_pose_estimate(&pose(200, 5.9));
+        let a = n.on_trajectory_occupancy(&occupancy(200, [0.0; 5])).unwrap();
+        assert!(a.index < Action::HOLD);
     }
 
     #[test]

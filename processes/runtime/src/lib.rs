@@ -21,7 +21,9 @@
 
 mod args;
 mod clock;
+pub mod control;
 mod file_error;
+pub mod latency;
 mod main_fn;
 pub mod output;
 mod read_capped;

@@ -32,9 +32,9 @@ pub use args::SimArgs;
 pub use clock::{ClockPolicy, ClockStep, SimClock};
 pub use node::{SimNode, TickSink};
 pub use ports::{InputError, SimInputs, SimPublishers};
-pub use summary::{EpisodeSummary, LatencySummary};
+pub use summary::EpisodeSummary;
 
-use hdrhistogram::Histogram;
+pub use floe_runtime::latency::{Latency, LatencySummary};
 use shared_types::{EpisodeState, EpisodeStatus, Goal, Header, LaserScan, Pose2D, WheelTicks};
 use sim::episode::{EpisodeTracker, Outcome};
 use sim::lidar::{ANGLE_INCREMENT, ANGLE_MIN};
@@ -45,56 +45,6 @@ use sim::world::World;
 /// The seed of episode `k` of a run started with `seed`.
 pub fn episode_seed(seed: u64, k: u32) -> u64 {
     seed.wrapping_add(k as u64)
-}
-
-/// End-to-end latency (scan published -> wheel command received), microseconds.
-#[derive(Debug, Clone)]
-pub struct Latency {
-    hist: Histogram<u64>,
-}
-
-impl Default for Latency {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl Latency {
-    pub fn new() -> Self {
-        // 1 ns .. 60 s, 3 significant digits: allocated once, recording never allocates.
-        let hist = Histogram::new_with_bounds(1, 60_000_000_000, 3)
-            .unwrap_or_else(|_| Histogram::new(3).expect("a 3-digit histogram"));
-        Self { hist }
-    }
-
-    /// Records one latency in nanoseconds (saturating at the histogram's bound).
-    pub fn record_ns(&mut self, ns: u64) {
-        self.hist.saturating_record(ns.max(1));
-    }
-
-    pub fn count(&self) -> u64 {
-        self.hist.len()
-    }
-
-    pub fn summary(&self) -> LatencySummary {
-        if self.hist.is_empty() {
-            return LatencySummary {
-                p50: 0.0,
-                p99: 0.0,
-                max: 0.0,
-            };
-        }
-        let us = |ns: u64| ns as f64 / 1000.0;
-        LatencySummary {
-            p50: us(self.hist.value_at_quantile(0.5)),
-            p99: us(self.hist.value_at_quantile(0.99)),
-            max: us(self.hist.max()),
-        }
-    }
-
-    pub fn reset(&mut self) {
-        self.hist.reset();
-    }
 }
 
 /// The simulator's state across episodes.

@@ -29,15 +29,7 @@
 use serde::{Deserialize, Serialize};
 use sim::episode::Outcome;
 
-/// p50 / p99 / max of the end-to-end latency (scan published -> wheel command received),
-/// microseconds; all zero when nothing was measured.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LatencySummary {
-    pub p50: f64,
-    pub p99: f64,
-    pub max: f64,
-}
+use crate::LatencySummary;
 
 /// The JSON line `floe-sim` prints when an episode ends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

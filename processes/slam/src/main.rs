@@ -12,10 +12,10 @@ use std::time::Duration;
 
 use clap::Parser;
 use floe_runtime::{ProcessArgs, Shutdown, at_least_one};
-use floe_slam::{Slam, SlamConfig, SlamNode};
+use floe_slam::{Slam, SlamConfig, SlamNode, SlamStep};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{
-    EpisodeStatus, FloeNode, LaserScan, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy, Waiter,
+    EpisodeStatus, FloeNode, LaserScan, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy, WaitMode, Waiter,
 };
 use sim::scenario::Scenario;
 
@@ -38,6 +38,10 @@ struct Args {
     /// Pose estimate = odometry as it comes (no scan-to-map correction).
     #[arg(long)]
     no_scan_matching: bool,
+    /// Sensors on clocks of their own (a robot's LIDAR and motor controller): step once per
+    /// scan, with the odometry pose interpolated at the scan's stamp.
+    #[arg(long)]
+    async_sensors: bool,
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
@@ -52,6 +56,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         scenario.robot,
         scenario.start,
     )?);
+    if args.async_sensors {
+        slam = slam.asynchronous();
+    }
     let node = FloeNode::builder("floe-slam")
         .namespace(args.common.namespace()?)
         .create()?;
@@ -60,7 +67,16 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let scans = node.subscriber::<LaserScan>()?;
     let odoms = node.subscriber_on::<Pose2D>(Topic::Odom)?;
     let episodes = node.subscriber::<EpisodeStatus>()?;
-    let waiter = Waiter::new(node.listener_on(Topic::Odom)?, args.common.wait_mode());
+    // Lockstep steps on odometry (it comes after the tick's scan); asynchronous sensors
+    // step on whichever of the two completes a scan's pair, so they wake on both.
+    let mode = args.common.wait_mode();
+    let waiter = Waiter::new(node.listener_on(Topic::Odom)?, mode);
+    let wake_on = [node.listener_on(Topic::Odom)?, node.listener_on(Topic::Scan)?];
+    let waitset = node.waitset()?;
+    let _attached = match (args.async_sensors, mode) {
+        (true, WaitMode::Event) => Some(waitset.attach_all(&wake_on)?),
+        _ => None,
+    };
     let pose_out = node.publisher_on::<Pose2D>(Topic::PoseEstimate)?;
     let occ_out = node.publisher::<TrajectoryOccupancy>()?;
     let grid_out = node.publisher::<OccupancyGrid>()?;
@@ -68,7 +84,41 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     let missed = || scans.missed() + odoms.missed() + episodes.missed();
 
     let mut steps = 0u64;
+    let mut publish = |slam: &mut SlamNode, out: SlamStep| -> anyhow::Result<()> {
+        stats.on_tick(sent(), missed());
+        steps += 1;
+        // The pose first: the policy wakes on the values and reads the pose of the tick.
+        // The rest of the tick goes on while this process finishes the far cells and sends
+        // the grid (2 cores, 4 processes).
+        pose_out.publish(&out.pose_estimate)?;
+        occ_out.publish(&out.occupancy)?;
+        slam.finish();
+        if steps.is_multiple_of(args.grid_every) {
+            grid_out.publish_with(|g| slam.write_grid(g))?;
+        }
+        Ok(())
+    };
     while !shutdown.requested() {
+        if args.async_sensors {
+            match mode {
+                WaitMode::Event => waitset.wait_and_consume(&wake_on, Duration::from_millis(100))?,
+                WaitMode::BusyPoll => std::thread::yield_now(),
+            }
+            while let Some(e) = episodes.receive()? {
+                slam.on_episode(&e);
+            }
+            while let Some(s) = scans.receive()? {
+                if let Some(out) = slam.on_scan(&s) {
+                    publish(&mut slam, out)?;
+                }
+            }
+            while let Some(odom) = odoms.receive()? {
+                if let Some(out) = slam.on_odometry(&odom) {
+                    publish(&mut slam, out)?;
+                }
+            }
+            continue;
+        }
         waiter.wait(Duration::from_millis(100))?;
         while let Some(odom) = odoms.receive()? {
             // The tick's scan and episode status were published before its odometry.
@@ -78,19 +128,8 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             while let Some(e) = episodes.receive()? {
                 slam.on_episode(&e);
             }
-            let Some(out) = slam.on_odometry(&odom) else {
-                continue; // no scan at or before this odometry yet
-            };
-            stats.on_tick(sent(), missed());
-            steps += 1;
-            // The pose first: the policy wakes on the values and reads the pose of the tick.
-            // The rest of the tick goes on while this process finishes the far cells and
-            // sends the grid (2 cores, 4 processes).
-            pose_out.publish(&out.pose_estimate)?;
-            occ_out.publish(&out.occupancy)?;
-            slam.finish();
-            if steps.is_multiple_of(args.grid_every) {
-                grid_out.publish_with(|g| slam.write_grid(g))?;
+            if let Some(out) = slam.on_odometry(&odom) {
+                publish(&mut slam, out)?;
             }
         }
     }

@@ -10,6 +10,14 @@
 //!   [`SlamNode::finish`] maps the far half of the scan and [`SlamNode::write_grid`] gives
 //!   the `grid`, so the values go out before the grid.
 //!
+//! With sensors on clocks of their own (a LIDAR and a motor controller on a robot,
+//! [`SlamNode::asynchronous`]) a step is caused by a scan instead: the node keeps the last
+//! odometry samples by their stamps, and steps once per scan with the pose at the scan's
+//! stamp, interpolated between the odometry just before and just after it. A scan waits for
+//! the first odometry at or after its stamp (one encoder period at most, 33 ms at 30 Hz);
+//! a newer scan replaces a waiting one (counted in [`SlamNode::skipped_scans`]). The step's
+//! samples carry the scan's stamp as their origin.
+//!
 //! Nothing allocates per call.
 //!
 //! ```
@@ -46,6 +54,18 @@ use crate::Slam;
 /// Scans kept for pairing: enough for an odometry sample a few scans late.
 pub const SCANS_KEPT: usize = 4;
 
+/// Odometry samples kept for interpolation (asynchronous sensors): half a second of a
+/// 30 Hz motor controller.
+pub const ODOMETRY_KEPT: usize = 16;
+
+/// One odometry sample, as kept for interpolation.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct OdomSample {
+    pose: Pose2,
+    v: f64,
+    omega: f64,
+}
+
 /// What one step publishes first (the grid follows after [`SlamNode::finish`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlamStep {
@@ -68,6 +88,11 @@ pub struct SlamNode {
     mapped_episode: Option<u32>,
     /// The header the last step's samples carry (the grid's too).
     last_header: Header,
+    /// Asynchronous sensors: odometry by stamp, the scan waiting for its pose, skips.
+    asynchronous: bool,
+    odometry: OriginRing<OdomSample, ODOMETRY_KEPT>,
+    waiting_scan: Option<u64>,
+    skipped_scans: u64,
 }
 
 impl SlamNode {
@@ -79,14 +104,38 @@ impl SlamNode {
             episode: None,
             mapped_episode: None,
             last_header: Header::default(),
+            asynchronous: false,
+            odometry: OriginRing::new(OdomSample::default()),
+            waiting_scan: None,
+            skipped_scans: 0,
         }
     }
 
-    /// A `scan` sample: kept for the odometry that pairs with it.
-    pub fn on_scan(&mut self, scan: &LaserScan) {
-        self.scans.push_with(scan.header.origin_stamp_ns, |r| {
-            r.copy_from_slice(&scan.ranges)
-        });
+    /// Sensors on clocks of their own: one step per scan, with the odometry pose
+    /// interpolated at the scan's stamp (see the module doc).
+    pub fn asynchronous(mut self) -> Self {
+        self.asynchronous = true;
+        self
+    }
+
+    /// Scans replaced by a newer one before odometry reached their stamp (asynchronous).
+    pub fn skipped_scans(&self) -> u64 {
+        self.skipped_scans
+    }
+
+    /// A `scan` sample: kept for the odometry that pairs with it. With asynchronous
+    /// sensors it is the step's cause: the step comes as soon as odometry covers its stamp,
+    /// here or at a later [`SlamNode::on_odometry`].
+    pub fn on_scan(&mut self, scan: &LaserScan) -> Option<SlamStep> {
+        let origin = scan.header.origin_stamp_ns;
+        self.scans.push_with(origin, |r| r.copy_from_slice(&scan.ranges));
+        if !self.asynchronous {
+            return None;
+        }
+        if self.waiting_scan.replace(origin).is_some() {
+            self.skipped_scans += 1;
+        }
+        self.step_waiting_scan()
     }
 
     /// An `episode` sample: a new episode id means a fresh map from the next step on.
@@ -97,15 +146,57 @@ impl SlamNode {
     /// An `odom` sample: one step with the scan it pairs with, or `None` if no scan at or
     /// before its origin is there (nothing changes then). A new episode restarts the map at
     /// this odometry pose first.
+    ///
+    /// With asynchronous sensors the sample is kept by its stamp, and the answer is the
+    /// step of the scan that waited for it, if it covers that scan's stamp.
     pub fn on_odometry(&mut self, odom: &Pose2D) -> Option<SlamStep> {
-        let scan = self.scans.at_or_before(odom.header.origin_stamp_ns)?;
         let pose = Pose2::new(odom.x as f32, odom.y as f32, odom.theta as f32);
+        if self.asynchronous {
+            let sample = OdomSample {
+                pose,
+                v: odom.v,
+                omega: odom.omega,
+            };
+            self.odometry.push(odom.header.stamp_ns, sample);
+            return self.step_waiting_scan();
+        }
+        let origin = odom.header.origin_stamp_ns;
+        self.step(origin, pose, (odom.v, odom.omega), &odom.header)
+    }
+
+    /// The waiting scan's step, once odometry at or after its stamp is there.
+    fn step_waiting_scan(&mut self) -> Option<SlamStep> {
+        let stamp = self.waiting_scan?;
+        let (t1, after) = self.odometry.entry_at_or_after(stamp)?;
+        let after = *after;
+        let odom = match self.odometry.entry_at_or_before(stamp) {
+            Some((t0, before)) if t0 < t1 => {
+                interpolate(before, &after, (stamp - t0) as f64 / (t1 - t0) as f64)
+            }
+            // the same stamp, or the scan older than every odometry kept
+            _ => after,
+        };
+        self.waiting_scan = None;
+        let cause = Header::at(stamp);
+        self.step(stamp, odom.pose, (odom.v, odom.omega), &cause)
+    }
+
+    /// One step with the scan kept under `scan_origin` at `pose`; its samples are caused by
+    /// `cause`.
+    fn step(
+        &mut self,
+        scan_origin: u64,
+        pose: Pose2,
+        (v, omega): (f64, f64),
+        cause: &Header,
+    ) -> Option<SlamStep> {
+        let scan = self.scans.at_or_before(scan_origin)?;
         if self.mapped_episode != self.episode {
             self.mapped_episode = self.episode;
             self.slam.reset(pose);
         }
         let out = self.slam.step_near(scan, pose);
-        let header = Header::caused_by(monotonic_ns(), &odom.header);
+        let header = Header::caused_by(monotonic_ns(), cause);
         self.last_header = header;
         let mut occupancy = TrajectoryOccupancy {
             header,
@@ -118,8 +209,8 @@ impl SlamNode {
                 x: out.pose.x as f64,
                 y: out.pose.y as f64,
                 theta: out.pose.theta as f64,
-                v: odom.v,
-                omega: odom.omega,
+                v,
+                omega,
             },
             occupancy,
             mapped: out.mapped,
@@ -140,6 +231,22 @@ impl SlamNode {
     /// SLAM-lite underneath.
     pub fn slam(&self) -> &Slam {
         &self.slam
+    }
+}
+
+/// The odometry a fraction `f` in [0, 1] of the way from `a` to `b` (the heading along the
+/// shorter way round).
+fn interpolate(a: &OdomSample, b: &OdomSample, f: f64) -> OdomSample {
+    let f32_ = f as f32;
+    let dtheta = sim::geometry::wrap_angle(b.pose.theta - a.pose.theta);
+    OdomSample {
+        pose: Pose2::new(
+            a.pose.x + (b.pose.x - a.pose.x) * f32_,
+            a.pose.y + (b.pose.y - a.pose.y) * f32_,
+            sim::geometry::wrap_angle(a.pose.theta + dtheta * f32_),
+        ),
+        v: a.v + (b.v - a.v) * f,
+        omega: a.omega + (b.omega - a.omega) * f,
     }
 }
 
@@ -260,5 +367,42 @@ mod tests {
         let step = node.on_odometry(&odom_at(105, elsewhere)).unwrap();
         assert_eq!(node.slam().steps(), 1);
         assert_eq!(step.pose_estimate.x, elsewhere.x as f64);
+    }
+
+    #[test]
+    fn asynchronous_sensors_step_once_per_scan_at_the_interpolated_pose() {
+        let (s, world, node) = setup();
+        let mut node = node.asynchronous();
+        let at = |stamp: u64, x: f32, theta: f32| Pose2D {
+            header: Header::at(stamp),
+            x: x as f64,
+            y: s.start.y as f64,
+            theta: theta as f64,
+            v: 0.1,
+            omega: 0.0,
+        };
+        let x0 = s.start.x;
+        // odometry at 1000 and 1300 ns, a scan stamped 1100 between them
+        assert!(node.on_odometry(&at(1000, x0, 0.0)).is_none(), "no scan yet");
+        let scan = scan_at(&world, 1100, 0.0);
+        let early = scan_at(&world, 1050, 0.0);
+        assert!(node.on_scan(&early).is_none(), "no odometry after it yet");
+        assert!(node.on_scan(&scan).is_none());
+        assert_eq!(node.skipped_scans(), 1, "the newer scan replaced the waiting one");
+        let step = node.on_odometry(&at(1300, x0 + 0.3, 0.3)).unwrap();
+        let want_pose = Pose2::new(x0 + 0.1, s.start.y, 0.1);
+        let want = reference(&s, &[(&scan, want_pose)]);
+        assert_eq!(step.occupancy.priority, want[0].priority);
+        assert_eq!(step.occupancy.header.origin_stamp_ns, 1100);
+        assert_eq!(node.slam().steps(), 1);
+        // more odometry without a new scan: no step
+        assert!(node.on_odometry(&at(1400, x0 + 0.4, 0.3)).is_none());
+        // a scan whose stamp odometry already covers steps at once
+        let covered = scan_at(&world, 1350, 0.01);
+        let step = node.on_scan(&covered).unwrap();
+        let want_pose = Pose2::new(x0 + 0.35, s.start.y, 0.3);
+        let want = reference(&s, &[(&scan, Pose2::new(x0 + 0.1, s.start.y, 0.1)), (&covered, want_pose)]);
+        assert_eq!(step.occupancy.support, want[1].support);
+        assert_eq!(node.slam().steps(), 2);
     }
 }

@@ -127,7 +127,7 @@ pub fn check_sample(topic: Topic, sample: &dyn Any) -> Result<(), Refused> {
             within(
                 "index",
                 a.index.into(),
-                (a.index as usize) < ACTIONS,
+                (a.index as usize) < ACTIONS || a.index == Action::HOLD,
                 "the action indexes",
             )?;
             finite("v", a.v.into())?;

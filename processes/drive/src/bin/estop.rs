@@ -1,10 +1,11 @@
 //! `floe-estop` (run as `floe estop`): engage or release the drive's latching e-stop.
 
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::{Parser, ValueEnum};
-use shared_types::{EStop, FloeNode, Header, Topic, monotonic_ns};
+use floe_runtime::control::{ControlSent, send_control};
+use shared_types::{EStop, Header, monotonic_ns};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Command {
@@ -31,7 +32,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let run = || -> Result<bool, String> {
+    let run = || -> Result<ControlSent, String> {
         if !(args.hold.is_finite() && (0.0..=3600.0).contains(&args.hold)) {
             return Err(format!(
                 "--hold must be between 0 and 3600 s, got {}",
@@ -39,31 +40,17 @@ fn main() -> ExitCode {
             ));
         }
         let ns = args.ns.namespace().map_err(|e| e.to_string())?;
-        let node = FloeNode::builder("floe-estop")
-            .namespace(ns)
-            .create()
-            .map_err(|e| e.to_string())?;
-        let publisher = node.publisher::<EStop>().map_err(|e| e.to_string())?;
         let header = Header::at(monotonic_ns());
         let sample = match args.command {
             Command::On => EStop::engage(header),
             Command::Off => EStop::release(header),
         };
-        publisher.publish(&sample).map_err(|e| e.to_string())?;
-        // iceoryx2 delivers a sample (and the history) to a subscriber only once it has
-        // connected; keep the publisher alive and connecting for a while.
-        let until = Instant::now() + Duration::from_secs_f64(args.hold);
-        while Instant::now() < until {
-            publisher.update_connections().map_err(|e| e.to_string())?;
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        Ok(node
-            .port_counts(Topic::EStop)
-            .is_some_and(|c| c.subscribers > 0))
+        let hold = Duration::from_secs_f64(args.hold);
+        send_control("floe-estop", ns, &sample, hold).map_err(|e| e.to_string())
     };
     match run() {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => {
+        Ok(sent) if sent.subscribers > 0 => ExitCode::SUCCESS,
+        Ok(_) => {
             eprintln!("floe estop: warning: no floe-drive subscribed to estop in this namespace");
             ExitCode::from(3)
         }
