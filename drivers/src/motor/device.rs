@@ -632,6 +632,7 @@ mod tests {
     #[test]
     fn closed_loop_with_the_default_gains_settles_in_the_dead_band() {
         let mean = closed_loop(PidGains::default(), 5, 900);
+        eprintln!("default gains: mean {mean} ticks/frame for a target of 5");
         // The firmware's defaults change nothing for errors of 2 ticks or less, and
         // the speed settles below the target (measured: about 4.2 ticks per frame).
         assert!((3.0..=5.0).contains(&mean), "mean {mean} ticks/frame");
@@ -644,12 +645,14 @@ mod tests {
             ..PidGains::default()
         };
         let mean = closed_loop(gains, 5, 900);
+        eprintln!("Ki 1: mean {mean} ticks/frame for a target of 5");
         assert!((mean - 5.0).abs() <= 0.5, "mean {mean} ticks/frame");
         let gains = PidGains {
             kp: 50,
             ..PidGains::default()
         };
         let mean = closed_loop(gains, 5, 900);
+        eprintln!("Kp 50: mean {mean} ticks/frame for a target of 5");
         assert!((mean - 5.0).abs() <= 0.5, "mean {mean} ticks/frame");
     }
 }

@@ -95,6 +95,7 @@ fn encoders_are_read() {
         }
     );
     // Many in a row: no reply is taken for the next command's.
+    let start = Instant::now();
     for i in 0..50 {
         served.device().set_encoder_counts(i, -i);
         assert_eq!(
@@ -102,7 +103,29 @@ fn encoders_are_read() {
             EncoderCounts { left: i, right: -i }
         );
     }
+    eprintln!("e round trip over a pty: {:?} each", start.elapsed() / 50);
     assert_eq!(controller.stats().ok, 51);
+}
+
+#[test]
+fn stale_lines_from_the_device_are_not_taken_for_the_reply() {
+    let (mut host, device_port) = TTYPort::pair().unwrap();
+    host.set_timeout(Duration::from_millis(5)).unwrap();
+    let mut device_side = device_port.try_clone_native().unwrap();
+    let served = serve(device_port);
+    served.device().set_encoder_counts(7, 8);
+    // A late reply (and a late OK) sitting in the host's input when it sends `e`.
+    std::io::Write::write_all(&mut device_side, b"99 99\r\nOK\r\n").unwrap();
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while host.bytes_to_read().unwrap() < 11 {
+        assert!(Instant::now() < deadline, "stale bytes never arrived");
+        std::thread::yield_now();
+    }
+    let mut controller = Controller::new(host, REPLY_TIMEOUT);
+    assert_eq!(
+        controller.read_encoders().unwrap(),
+        EncoderCounts { left: 7, right: 8 }
+    );
 }
 
 #[test]
@@ -149,6 +172,7 @@ fn a_silent_controller_is_a_timeout_within_the_timeout() {
     let start = Instant::now();
     let err = controller.read_encoders().unwrap_err();
     let took = start.elapsed();
+    eprintln!("timeout of {REPLY_TIMEOUT:?} took {took:?}");
     assert!(
         matches!(err, MotorError::Timeout { command: 'e', .. }),
         "{err}"
