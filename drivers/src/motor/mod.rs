@@ -34,6 +34,8 @@ mod proptests;
 mod pty_tests;
 
 pub use controller::{Controller, ControllerStats, EncoderCounts, MotorError, MotorPort};
-pub use device::{EmulatedController, EmulatedParams, Pwm, pwm_to_wheel_speed};
+pub use device::{
+    DeviceStats, EmulatedController, EmulatedParams, MAX_PWM, Pwm, pwm_to_wheel_speed,
+};
 pub use dither::TickDither;
 pub use protocol::{Command, PidGains, Reply, ReplyError};
