@@ -20,6 +20,7 @@
 //! ```
 
 pub mod node;
+pub mod serial;
 
 pub use node::DriveNode;
 

@@ -5,15 +5,31 @@
 //! simulator's (tick x dt from `wheel_ticks`), so the watchdog's 0.5 s are simulated
 //! seconds in both clock modes. The logic is [`floe_drive::DriveNode`]; this loop waits on
 //! the three inputs, hands each sample to the node and publishes what it answers.
+//!
+//! With `--motors serial:PATH` the wheels are a ROSArduinoBridge motor controller
+//! ([`floe_drive::serial`]): the drive reads its encoders every PID frame (30 Hz) on the
+//! host clock, publishes odometry stamped at each reading, sends every command at once,
+//! and its watchdog runs on the host clock. It waits on iceoryx2 events (actions, e-stops)
+//! with the time to the next frame as the timeout. At exit it prints one JSON line: the
+//! link's counters and the latency from a scan to the motor command it caused, written on
+//! the serial line.
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use floe_drive::serial::{LinkStats, MotorsArg, PID_RATE_HZ, SerialMotors};
 use floe_drive::{DriveConfig, DriveNode};
-use floe_runtime::{ProcessArgs, Shutdown, positive_f64};
+use floe_runtime::latency::{Latency, LatencySummary};
+use floe_runtime::{ProcessArgs, Shutdown, positive_f64, say, seconds};
+use sim::kinematics::EncoderTicks;
+use sim::robot::WheelSpeeds;
+use std::time::Instant;
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
-use shared_types::{Action, EStop, FloeNode, Pose2D, Topic, WaitMode, WheelCommand, WheelTicks};
+use shared_types::{
+    Action, EStop, FloeNode, Listener, MIN_TIMED_WAIT, Pose2D, Publisher, Subscriber, Topic,
+    WaitMode, WheelCommand, WheelTicks, monotonic_ns,
+};
 use sim::scenario::Scenario;
 
 #[global_allocator]
@@ -28,6 +44,13 @@ struct Args {
     /// Ramp the wheels to zero when no fresh action came for this long (simulated s).
     #[arg(long, default_value_t = 0.5, value_parser = positive_f64)]
     watchdog_timeout: f64,
+    /// `sim` (the simulator's wheels) or `serial:PATH[,baud=N]` (a ROSArduinoBridge motor
+    /// controller, 57600 baud by default).
+    #[arg(long, default_value = "sim")]
+    motors: MotorsArg,
+    /// How long a motor-controller reply may take.
+    #[arg(long, default_value = "0.05", value_parser = seconds)]
+    reply_timeout: Duration,
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
@@ -54,6 +77,22 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         watchdog_timeout_s: args.watchdog_timeout,
     };
     let mut drive = DriveNode::new(scenario.robot, config, scenario.start, scenario.dt);
+    if let MotorsArg::Serial { path, baud } = &args.motors {
+        let motors = SerialMotors::new(
+            path,
+            *baud,
+            scenario.robot.ticks_per_rev,
+            args.reply_timeout,
+        );
+        let ports = SerialPorts {
+            actions: &actions,
+            estops: &estops,
+            listeners: &listeners[1..],
+            odom: &odom,
+            cmds: &cmds,
+        };
+        return run_serial(&node, ports, drive, motors, shutdown, stats);
+    }
     let mode = args.common.wait_mode();
     let waitset = node.waitset()?;
     let _attached = match mode {
@@ -90,6 +129,141 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         }
     }
     stats.finish(sent(), missed());
+    Ok(())
+}
+
+/// The ports the serial drive uses.
+struct SerialPorts<'a> {
+    actions: &'a Subscriber<Action>,
+    estops: &'a Subscriber<EStop>,
+    /// Action and e-stop listeners.
+    listeners: &'a [Listener],
+    odom: &'a Publisher<Pose2D>,
+    cmds: &'a Publisher<WheelCommand>,
+}
+
+/// The serial drive's report, one JSON line at exit.
+#[derive(serde::Serialize)]
+struct SerialReport {
+    motors: String,
+    link: LinkStats,
+    implausible_counts: u64,
+    scan_to_motor_command_us: LatencySummary,
+}
+
+fn run_serial(
+    node: &FloeNode,
+    ports: SerialPorts<'_>,
+    mut drive: DriveNode,
+    mut motors: SerialMotors,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+) -> anyhow::Result<()> {
+    let SerialPorts {
+        actions,
+        estops,
+        listeners,
+        odom,
+        cmds,
+    } = ports;
+    let waitset = node.waitset()?;
+    let _attached = waitset.attach_all(listeners)?;
+    let period = Duration::from_secs_f64(1.0 / PID_RATE_HZ);
+    let epoch = Instant::now();
+    let clock_s = |t: Instant| t.duration_since(epoch).as_secs_f64();
+    let mut next_frame = epoch;
+    let mut latency = Latency::new();
+    let mut implausible = 0u64;
+    let mut last_error = String::new();
+    let report = |e: &dyn std::fmt::Display, last: &mut String| {
+        // One line per kind of failure, not one per frame of a controller that stays away.
+        let text = e.to_string();
+        if text != *last {
+            eprintln!("floe-drive: motor controller: {text}; wheels commanded to zero, reconnecting");
+            *last = text;
+        }
+    };
+    let wheels = |c: &WheelCommand| WheelSpeeds {
+        left: c.left_rad_s,
+        right: c.right_rad_s,
+    };
+    while !shutdown.requested() {
+        let now = Instant::now();
+        let wait = next_frame.saturating_duration_since(now).max(MIN_TIMED_WAIT);
+        stats.wakeup();
+        waitset.wait_and_consume(listeners, wait)?;
+        let now = Instant::now();
+        drive.set_now(clock_s(now));
+        match motors.connect(now) {
+            Ok(true) => {
+                drive.relatch_encoders();
+                last_error.clear();
+                eprintln!("floe-drive: motor controller connected");
+            }
+            Ok(false) => {}
+            Err(e) => report(&e, &mut last_error),
+        }
+        while let Some(e) = estops.receive()? {
+            let mut cmd = WheelCommand::default();
+            drive.on_estop(&e, &mut cmd);
+            cmds.publish(&cmd)?;
+            if let Err(e) = motors.command(wheels(&cmd), now) {
+                report(&e, &mut last_error);
+            }
+        }
+        while let Some(a) = actions.receive()? {
+            let mut cmd = WheelCommand::default();
+            drive.on_action(&a, &mut cmd);
+            cmds.publish(&cmd)?;
+            match motors.command(wheels(&cmd), now) {
+                Ok(true) => latency.record_ns(monotonic_ns().saturating_sub(a.header.origin_stamp_ns)),
+                Ok(false) => {}
+                Err(e) => report(&e, &mut last_error),
+            }
+        }
+        if now < next_frame {
+            continue;
+        }
+        // The next frame one period on; after a stall, one period from now (no burst).
+        next_frame += period;
+        if next_frame < now {
+            next_frame = now + period;
+        }
+        stats.on_tick(odom.sent() + cmds.sent(), actions.missed() + estops.missed());
+        let t0 = monotonic_ns();
+        match motors.frame(now) {
+            Ok(Some(c)) => {
+                // The reading's time: halfway through the request's round trip.
+                let stamp = t0 + monotonic_ns().saturating_sub(t0) / 2;
+                let counts = EncoderTicks {
+                    left: c.left,
+                    right: c.right,
+                };
+                let mut pose = Pose2D::default();
+                if !drive.on_encoders(counts, stamp, &mut pose) {
+                    implausible += 1;
+                }
+                odom.publish(&pose)?;
+            }
+            Ok(None) => {}
+            Err(e) => report(&e, &mut last_error),
+        }
+        if let Some(c) = drive.on_clock(clock_s(now)) {
+            cmds.publish(&c)?;
+            if let Err(e) = motors.command(wheels(&c), now) {
+                report(&e, &mut last_error);
+            }
+        }
+    }
+    motors.stop();
+    stats.finish(odom.sent() + cmds.sent(), actions.missed() + estops.missed());
+    let line = SerialReport {
+        motors: "serial".into(),
+        link: motors.stats(),
+        implausible_counts: implausible,
+        scan_to_motor_command_us: latency.summary(),
+    };
+    say!("{}", serde_json::to_string(&line)?);
     Ok(())
 }
 

@@ -170,6 +170,12 @@ impl DriveNode {
         self.watchdog()
     }
 
+    /// Sets the drive's clock to the host clock at `now_s`, without the watchdog's answer
+    /// (before an action or e-stop handled between two frames of a motor controller).
+    pub fn set_now(&mut self, now_s: f64) {
+        self.now_s = now_s;
+    }
+
     /// An `action` sample: writes the command it causes into `cmd`.
     pub fn on_action(&mut self, action: &Action, cmd: &mut WheelCommand) {
         let out = self

@@ -44,9 +44,6 @@ use floe_devices::rplidar::{
 use shared_types::{Header, LaserScan};
 use sim::lidar::{ANGLE_INCREMENT, ANGLE_MIN};
 
-/// Samples in one express capsule.
-const CAPSULE_SAMPLES: u64 = 32;
-
 /// Turns revolutions into scans.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScanWriter {
