@@ -25,3 +25,8 @@ pub use device::{EmulatedConfig, EmulatedLidar};
 pub use driver::{Dtr, Lidar, LidarConfig, LidarError, RevolutionEnd, ScanMode};
 pub use protocol::{DeviceInfo, Health, Sample};
 pub use revolution::{BeamConfig, BeamFill, Revolution, fill_beams};
+
+#[cfg(test)]
+mod proptests;
+#[cfg(test)]
+mod pty_tests;
