@@ -44,7 +44,7 @@ use super::protocol::{
     ACC_BOARD_MOTOR_PWM, CAPSULE_LEN, DEFAULT_MOTOR_PWM, Descriptor, DeviceInfo, Health, NODE_LEN,
     ProtocolError, Request, SampleRate, SendMode, answer, parse_acc_board_flag, reply_len,
 };
-use super::revolution::Revolution;
+use super::revolution::{REVOLUTION_CAPACITY, Revolution};
 
 /// The DTR line of a port (the A2's USB adapter switches the motor with it).
 pub trait Dtr {
@@ -150,6 +150,12 @@ pub enum LidarError {
     /// A request that needs the scan stopped was made while scanning.
     #[error("{0:?} needs the scan stopped first")]
     Scanning(Request),
+    /// Samples keep coming but none starts a revolution.
+    #[error("{samples} samples arrived without a revolution start flag")]
+    NoStartFlag {
+        /// How many.
+        samples: usize,
+    },
     /// [`Lidar::next_revolution`] without a scan.
     #[error("no scan was started")]
     NotScanning,
@@ -168,8 +174,8 @@ pub struct RevolutionEnd {
     pub samples: usize,
     /// Samples dropped because the revolution was full.
     pub dropped: u32,
-    /// Revolutions discarded since the previous one (two start flags within one read's
-    /// samples, or one that overflowed twice the capacity).
+    /// Revolutions discarded since the previous one (two start flags among one capsule's
+    /// samples).
     pub skipped_revolutions: u32,
 }
 
@@ -190,7 +196,11 @@ pub struct Lidar<P> {
     pwm: Option<bool>,
     last_byte_ns: u64,
     skipped_revolutions: u32,
+    without_start: usize,
 }
+
+/// Samples without a start flag after which [`Lidar::next_revolution`] gives up.
+pub const NO_START_LIMIT: usize = 2 * REVOLUTION_CAPACITY;
 
 enum Want {
     Single(Request, u8, u32),
@@ -214,6 +224,7 @@ impl<P: Read + Write + Dtr> Lidar<P> {
             pwm: None,
             last_byte_ns: 0,
             skipped_revolutions: 0,
+            without_start: 0,
         }
     }
 
@@ -430,7 +441,10 @@ impl<P: Read + Write + Dtr> Lidar<P> {
     fn motor(&mut self, on: bool) -> Result<(), LidarError> {
         let pwm = match self.pwm {
             Some(p) => p,
-            None if self.scanning.is_some() => false,
+            // Asking needs the scan stopped; guessing DTR would fail silently on a board.
+            None if self.scanning.is_some() => {
+                return Err(LidarError::Scanning(Request::GetAccBoardFlag));
+            }
             None => self.accessory_board_pwm()?,
         };
         if pwm {
@@ -455,6 +469,7 @@ impl<P: Read + Write + Dtr> Lidar<P> {
         self.in_revolution = false;
         self.current.clear();
         self.skipped_revolutions = 0;
+        self.without_start = 0;
         Ok(())
     }
 
@@ -474,6 +489,15 @@ impl<P: Read + Write + Dtr> Lidar<P> {
                     continue;
                 };
                 for &s in samples {
+                    self.without_start = if s.start { 0 } else { self.without_start + 1 };
+                    if self.without_start > NO_START_LIMIT {
+                        self.without_start = 0;
+                        self.in_revolution = false;
+                        self.current.clear();
+                        return Err(LidarError::NoStartFlag {
+                            samples: NO_START_LIMIT,
+                        });
+                    }
                     if s.start {
                         if self.in_revolution && !self.current.is_empty() {
                             if done {
@@ -620,6 +644,35 @@ mod tests {
         // Bad health status.
         let mut l = lidar(vec![single(answer::HEALTH, &[9, 0, 0])]);
         assert!(matches!(l.health(), Err(LidarError::Protocol { .. })));
+    }
+
+    #[test]
+    fn no_start_flag_is_an_error_not_a_hang() {
+        let mut chunks = vec![
+            Descriptor {
+                len: 5,
+                mode: SendMode::Multiple,
+                data_type: answer::MEASUREMENT,
+            }
+            .encode()
+            .to_vec(),
+        ];
+        let node = Node {
+            quality: 10,
+            start: false,
+            angle_q6: 64,
+            distance_q2: 400,
+        }
+        .encode();
+        let stream: Vec<u8> = (0..NO_START_LIMIT + 10).flat_map(|_| node).collect();
+        chunks.extend(stream.chunks(500).map(|c| c.to_vec()));
+        let mut l = lidar(chunks);
+        l.start_scan(ScanMode::Standard).unwrap();
+        let mut rev = Revolution::new();
+        assert!(matches!(
+            l.next_revolution(&mut rev),
+            Err(LidarError::NoStartFlag { .. })
+        ));
     }
 
     #[test]
