@@ -1,6 +1,8 @@
 //! The `main` of a floe process ([`process_main`]) and of a floe tool ([`tool_main`]): install
 //! the shutdown handler, run, and print an error as one line `name: error: ...` (the whole
-//! `anyhow` chain, `{e:#}`).
+//! `anyhow` chain, `{e:#}`). A process started with `FLOE_MLOCKALL=1` (a launch file's
+//! `mlockall = true`) locks its memory at start; a failure is one line, and fatal with
+//! `FLOE_RT_REQUIRED=1`.
 //!
 //! ```no_run
 //! use floe_runtime::process_main;
@@ -34,6 +36,9 @@ pub fn process_main(
     run: impl FnOnce(&Shutdown, &mut LoopStats) -> anyhow::Result<()>,
 ) -> ExitCode {
     let shutdown = Shutdown::install();
+    if let Err(code) = lock_memory_if_asked(name) {
+        return code;
+    }
     let mut loop_stats = LoopStats::new(name);
     let result = run(&shutdown, &mut loop_stats);
     if let Some(path) = stats
@@ -48,6 +53,27 @@ pub fn process_main(
             ExitCode::FAILURE
         }
     }
+}
+
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)` when the supervisor asks (`FLOE_MLOCKALL=1`; it
+/// cannot do it for the process, a lock does not survive exec). On failure one line, and a
+/// failure status with `FLOE_RT_REQUIRED=1`.
+fn lock_memory_if_asked(name: &str) -> Result<(), ExitCode> {
+    if std::env::var_os("FLOE_MLOCKALL").is_none_or(|v| v != "1") {
+        return Ok(());
+    }
+    // SAFETY: mlockall(2) takes flags only and touches no memory of ours.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        return Ok(());
+    }
+    let e = std::io::Error::last_os_error();
+    const HINT: &str = " (needs CAP_IPC_LOCK or an RLIMIT_MEMLOCK as large as the process)";
+    if std::env::var_os("FLOE_RT_REQUIRED").is_some_and(|v| v == "1") {
+        eprintln!("{name}: error: mlockall refused: {e}{HINT} (rt_required = true)");
+        return Err(ExitCode::FAILURE);
+    }
+    eprintln!("{name}: warning: mlockall refused: {e}{HINT}; runs with its memory unlocked");
+    Ok(())
 }
 
 /// Whether everything written to stdout reached it ([`crate::output::finish`]).

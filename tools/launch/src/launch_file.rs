@@ -21,11 +21,23 @@
 //! after = []                # start once these are ready
 //! # an argument that expands to "" is dropped: args = ["${maybe_flag}"]
 //! ready_topics = ["wheel_cmd"]  # ready when these topics have a publisher in ${ns}
+//! cpu_affinity = [1]        # run only on these CPUs (indices below 1024, no repeats)
+//! sched = { policy = "fifo", priority = 20 }  # fifo | rr (priority 1..=99) | other
+//! mlockall = true           # lock its memory (a floe process does it at start)
+//! rt_required = false       # a refusal by the system: a warning (false) or the stack stops
 //! ```
+//!
+//! The real-time settings ([`crate::rt`]) are applied before the program runs, so all its
+//! threads have them; the supervisor prints one line per process saying what was applied.
+//! What the system refuses (no CAP_SYS_NICE or RLIMIT_RTPRIO, a CPU that is offline or
+//! absent) is a warning, or with `rt_required = true` stops the stack with one line naming
+//! the process, the setting and the OS reason.
 //!
 //! Everything is checked before anything starts: unknown keys, unknown or cyclic `after`
 //! references, undefined `${variables}`, binaries that cannot be found, unknown topics,
-//! durations outside [`MIN_SECONDS`] ..= [`MAX_SECONDS`] (NaN included), environment
+//! durations outside [`MIN_SECONDS`] ..= [`MAX_SECONDS`] (NaN included), CPU lists that are
+//! empty, repeat a CPU or name one from [`MAX_CPUS`] on, unknown scheduling policies and
+//! priorities outside 1..=99 (fifo, rr) or other than 0 (other), environment
 //! names that are empty or hold `=` or a NUL byte, NUL bytes in anything handed to a
 //! process (arguments, environment values, binary, `cwd`, after substitution), and a
 //! `log_dir` that cannot be created or written; every error names the file, line and field.
@@ -47,6 +59,8 @@ use floe_runtime::{FileError, MAX_SECONDS, MIN_SECONDS, number_in};
 use serde::Deserialize;
 use shared_types::Topic;
 use toml::Spanned;
+
+use crate::rt::{MAX_CPUS, Policy, RtSettings, Sched};
 
 /// When a process is restarted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -102,6 +116,19 @@ struct RawProcess {
     #[serde(default)]
     ready_topics: Vec<Spanned<String>>,
     ready_timeout_s: Option<Spanned<f64>>,
+    cpu_affinity: Option<Spanned<Vec<Spanned<i64>>>>,
+    sched: Option<Spanned<RawSched>>,
+    #[serde(default)]
+    mlockall: bool,
+    #[serde(default)]
+    rt_required: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSched {
+    policy: Spanned<String>,
+    priority: Option<Spanned<i64>>,
 }
 
 /// One process, resolved and checked.
@@ -121,6 +148,8 @@ pub struct ProcessSpec {
     pub after: Vec<usize>,
     pub ready_topics: Vec<Topic>,
     pub ready_timeout: Duration,
+    /// CPU affinity, scheduling class, `mlockall`, `rt_required`.
+    pub rt: RtSettings,
 }
 
 /// A checked launch file.
@@ -173,6 +202,103 @@ impl Ctx<'_> {
                 Ok(Duration::from_secs_f64(x))
             }
         }
+    }
+
+    /// A process's real-time settings; `f` names a field of this process.
+    fn rt_settings(
+        &self,
+        p: &RawProcess,
+        f: &dyn Fn(&str) -> String,
+    ) -> Result<RtSettings, FileError> {
+        let mut cpu_affinity = Vec::new();
+        if let Some(list) = &p.cpu_affinity {
+            if list.get_ref().is_empty() {
+                return Err(self.err(
+                    list.span(),
+                    f("cpu_affinity"),
+                    "an empty list allows no CPU (leave cpu_affinity out to run on any)",
+                ));
+            }
+            for (k, cpu) in list.get_ref().iter().enumerate() {
+                let field = f(&format!("cpu_affinity[{k}]"));
+                let n = *cpu.get_ref();
+                let index = u16::try_from(n)
+                    .ok()
+                    .filter(|&c| c < MAX_CPUS)
+                    .ok_or_else(|| {
+                        self.err(
+                            cpu.span(),
+                            &field,
+                            format!("CPU {n} is outside 0..={}", MAX_CPUS - 1),
+                        )
+                    })?;
+                if cpu_affinity.contains(&index) {
+                    return Err(self.err(
+                        cpu.span(),
+                        field,
+                        format!("CPU {index} is listed twice"),
+                    ));
+                }
+                cpu_affinity.push(index);
+            }
+        }
+        let sched = match &p.sched {
+            None => None,
+            Some(s) => {
+                let s = s.get_ref();
+                let name = s.policy.get_ref();
+                let policy = Policy::from_name(name).ok_or_else(|| {
+                    self.err(
+                        s.policy.span(),
+                        f("sched.policy"),
+                        format!("unknown policy {name:?} (policies: {})", Policy::NAMES),
+                    )
+                })?;
+                let priority = match (&s.priority, policy.is_realtime()) {
+                    (None, true) => {
+                        return Err(self.err(
+                            s.policy.span(),
+                            f("sched.policy"),
+                            format!("policy {name:?} needs a priority 1..=99"),
+                        ));
+                    }
+                    (None, false) => 0,
+                    (Some(pr), true) => u8::try_from(*pr.get_ref())
+                        .ok()
+                        .filter(|v| (1..=99).contains(v))
+                        .ok_or_else(|| {
+                            self.err(
+                                pr.span(),
+                                f("sched.priority"),
+                                format!(
+                                    "priority {} is outside 1..=99 (policy {name:?})",
+                                    pr.get_ref()
+                                ),
+                            )
+                        })?,
+                    (Some(pr), false) => {
+                        if *pr.get_ref() != 0 {
+                            return Err(self.err(
+                                pr.span(),
+                                f("sched.priority"),
+                                format!(
+                                    "policy \"other\" takes no priority (or 0), got {}",
+                                    pr.get_ref()
+                                ),
+                            ));
+                        }
+                        0
+                    }
+                };
+                Some(Sched { policy, priority })
+            }
+        };
+        Ok(RtSettings {
+            cpu_affinity,
+            sched,
+            mlockall: p.mlockall,
+            required: p.rt_required,
+        })
     }
 
     /// `${var}` substitution that must also be passable to a process (no NUL byte).
@@ -507,6 +633,7 @@ pub fn parse(file: &str, text: &str, sets: &[(String, String)]) -> Result<Launch
             after,
             ready_topics,
             ready_timeout: c.seconds(&p.ready_timeout_s, &f("ready_timeout_s"), 15.0)?,
+            rt: c.rt_settings(p, &f)?,
         });
     }
 

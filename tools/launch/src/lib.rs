@@ -7,6 +7,8 @@
 //!   line, a summary and a trajectory picture (feature `up`, on by default).
 //! - [`process`]: one child process in its own process group, and the one way to stop
 //!   processes (SIGINT -> SIGTERM -> SIGKILL, reaped).
+//! - [`rt`]: a process's real-time settings (CPU affinity, scheduling class, `mlockall`),
+//!   applied as it starts.
 //! - [`stack`]: the four floe processes started from a program (tests, `floe eval --ipc`,
 //!   `floe bench`): lockstep episodes with typed summaries and trajectories.
 //!
@@ -18,6 +20,7 @@
 
 pub mod launch_file;
 pub mod process;
+pub mod rt;
 pub mod stack;
 pub mod supervisor;
 #[cfg(feature = "up")]

@@ -35,6 +35,7 @@ use shared_types::{ClaimError, FloeNode, Namespace, Topic};
 use crate::launch_file::{LaunchPlan, ProcessSpec, Restart};
 pub use crate::process::ExitDesc;
 use crate::process::{Escalation, Process, ProcessError, stop_all};
+use crate::rt::RtOutcome;
 
 /// Which output stream a line came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,6 +66,9 @@ pub struct ProcessReport {
     pub run_time: Duration,
     /// The last line it wrote on stderr (kept even when the output is not printed).
     pub last_stderr: Option<String>,
+    /// What came of its real-time settings at its last start (`None`: it has none, or
+    /// never started).
+    pub rt: Option<RtOutcome>,
 }
 
 /// Why the run ended.
@@ -90,6 +94,13 @@ pub enum RunOutcome {
     },
     /// A process could not be started.
     SpawnFailed { name: String, error: String },
+    /// The system refused a real-time setting of a process with `rt_required = true`
+    /// (it was not started).
+    RtRefused {
+        name: String,
+        setting: String,
+        reason: String,
+    },
     /// A log file could not be created.
     LogFile { path: PathBuf, error: String },
     /// Another supervisor runs a stack in the namespace (nothing was started).
@@ -134,6 +145,7 @@ impl RunReport {
             RunOutcome::NotReady { .. }
             | RunOutcome::DependencyEnded { .. }
             | RunOutcome::SpawnFailed { .. }
+            | RunOutcome::RtRefused { .. }
             | RunOutcome::LogFile { .. }
             | RunOutcome::NamespaceInUse { .. } => 1,
         }
@@ -184,6 +196,13 @@ impl RunReport {
             RunOutcome::SpawnFailed { name, error } => {
                 format!("cannot start {name}: {error}; stack stopped")
             }
+            RunOutcome::RtRefused {
+                name,
+                setting,
+                reason,
+            } => format!(
+                "cannot start {name}: {setting} refused: {reason} (rt_required = true); stack stopped"
+            ),
             RunOutcome::LogFile { path, error } => {
                 format!(
                     "cannot create the log file {}: {error}; stack stopped",
@@ -252,6 +271,7 @@ struct Slot<'a> {
     run_time: Duration,
     log: Option<std::fs::File>,
     last_stderr: Option<String>,
+    rt: Option<RtOutcome>,
 }
 
 struct Line {
@@ -262,7 +282,13 @@ struct Line {
 
 const COLORS: [&str; 6] = ["36", "33", "35", "32", "34", "31"];
 
-fn spawn(spec: &ProcessSpec, slot: usize, tx: &Sender<Line>) -> Result<Process, ProcessError> {
+/// Starts a process of the plan with its real-time settings; `None` if a required one was
+/// refused (see [`RtOutcome::fatal`]).
+fn spawn(
+    spec: &ProcessSpec,
+    slot: usize,
+    tx: &Sender<Line>,
+) -> Result<(Option<Process>, RtOutcome), ProcessError> {
     let mut cmd = Command::new(&spec.binary);
     cmd.args(&spec.args)
         .envs(spec.env.iter().map(|(k, v)| (k, v)))
@@ -272,14 +298,17 @@ fn spawn(spec: &ProcessSpec, slot: usize, tx: &Sender<Line>) -> Result<Process, 
     if let Some(d) = &spec.cwd {
         cmd.current_dir(d);
     }
-    let mut child = Process::spawn(&spec.name, &mut cmd)?;
+    let (child, rt) = crate::rt::spawn(&spec.name, &mut cmd, &spec.rt)?;
+    let Some(mut child) = child else {
+        return Ok((None, rt));
+    };
     if let Some(out) = child.child_mut().stdout.take() {
         pump(out, slot, Stream::Stdout, tx.clone());
     }
     if let Some(err) = child.child_mut().stderr.take() {
         pump(err, slot, Stream::Stderr, tx.clone());
     }
-    Ok(child)
+    Ok((Some(child), rt))
 }
 
 fn pump(r: impl std::io::Read + Send + 'static, slot: usize, stream: Stream, tx: Sender<Line>) {
@@ -432,6 +461,7 @@ pub fn run(
             run_time: Duration::ZERO,
             log,
             last_stderr: None,
+            rt: None,
         })
         .collect();
     let mut printer = Printer {
@@ -492,11 +522,34 @@ pub fn run(
                 slots[i].restarts += 1;
             }
             match spawn(slots[i].spec, i, &tx) {
-                Ok(child) => {
-                    slots[i].state = State::Running {
-                        child,
-                        since: Instant::now(),
-                        ready: false,
+                Ok((child, rt)) => {
+                    let slot = &mut slots[i];
+                    // A fatal refusal is the run's reason, printed at its end.
+                    if !slot.spec.rt.is_empty() && rt.fatal().is_none() {
+                        // Once at the first start, and again only if a restart fares otherwise.
+                        let line = rt.line(&slot.spec.name);
+                        if slot
+                            .rt
+                            .as_ref()
+                            .is_none_or(|old| old.line(&slot.spec.name) != line)
+                        {
+                            let _ = writeln!(std::io::stderr(), "{line}");
+                        }
+                        slot.rt = Some(rt.clone());
+                    }
+                    if let Some(r) = rt.fatal() {
+                        break 'run RunOutcome::RtRefused {
+                            name: slot.spec.name.clone(),
+                            setting: r.setting.clone(),
+                            reason: r.reason.clone(),
+                        };
+                    }
+                    if let Some(child) = child {
+                        slot.state = State::Running {
+                            child,
+                            since: Instant::now(),
+                            ready: false,
+                        }
                     }
                 }
                 Err(e) => {
@@ -627,6 +680,7 @@ pub fn run(
                 exit: s.exit,
                 run_time: s.run_time,
                 last_stderr: s.last_stderr.clone(),
+                rt: s.rt.clone(),
             })
             .collect(),
         outcome,

@@ -337,3 +337,128 @@ fn the_stack_dies_with_a_sigkilled_floe_up() {
         }
     }
 }
+
+/// The `VmLck` of `pid` in kB (0 if unreadable).
+fn locked_kb(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .unwrap_or_default()
+        .lines()
+        .find_map(|l| l.strip_prefix("VmLck:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .unwrap_or(0)
+}
+
+#[test]
+fn mlockall_in_a_launch_file_locks_a_floe_process_memory() {
+    let dir = with_processes();
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("l.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[[process]]\nname = \"drive\"\nbinary = \"{}\"\nargs = [\"--ns\", \"{}\"]\nmlockall = true\nrt_required = true\n",
+            dir.join("floe-drive").display(),
+            unique_ns("mlock")
+        ),
+    )
+    .unwrap();
+    let mut launch = Command::new(LAUNCH)
+        .arg("--no-color")
+        .arg(&file)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let drive = loop {
+        let kids = children(launch.id());
+        if let Some(&pid) = kids.first()
+            && locked_kb(pid) > 0
+        {
+            break pid;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "floe-drive did not lock its memory"
+        );
+        assert!(
+            launch.try_wait().unwrap().is_none(),
+            "floe launch ended early"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let _leftovers = KillOnDrop(vec![drive]);
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(launch.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let out = launch.wait_with_output().unwrap();
+    let e = stderr(&out);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("floe launch: drive: applied mlockall requested")),
+        "{e}"
+    );
+    assert!(!e.contains("mlockall refused"), "{e}");
+}
+
+#[test]
+fn a_refused_mlockall_is_one_line_and_fatal_only_when_required() {
+    let dir = with_processes();
+    let drive = dir.join("floe-drive");
+    // Without CAP_IPC_LOCK and with no memory to lock, mlockall fails (ENOMEM or EPERM).
+    let refused = |required: &str| {
+        Command::new("capsh")
+            .args(["--drop=cap_ipc_lock", "--", "-c"])
+            .arg("ulimit -l 0 && exec \"$0\" --ns \"$1\"")
+            .arg(&drive)
+            .arg(unique_ns(&format!("nolock{required}")))
+            .env("FLOE_MLOCKALL", "1")
+            .env("FLOE_RT_REQUIRED", required)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+    };
+    let probe = Command::new("capsh")
+        .args(["--drop=cap_ipc_lock", "--", "-c", "ulimit -l 0"])
+        .status();
+    if !probe.is_ok_and(|s| s.success()) {
+        eprintln!("skipped: capsh cannot drop CAP_IPC_LOCK here");
+        return;
+    }
+    let out = refused("1").unwrap().wait_with_output().unwrap();
+    let e = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    let lines: Vec<&str> = e.lines().collect();
+    assert_eq!(lines.len(), 1, "{e}");
+    assert!(
+        lines[0].starts_with("floe-drive: error: mlockall refused: ")
+            && lines[0].ends_with("(rt_required = true)"),
+        "{e}"
+    );
+    // Not required: a warning, and it runs on.
+    let mut child = refused("0").unwrap();
+    let _leftovers = KillOnDrop(vec![child.id()]);
+    // Kept open until it ends: it may say more.
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    std::io::BufRead::read_line(&mut err, &mut first).unwrap();
+    assert!(
+        first.starts_with("floe-drive: warning: mlockall refused: ")
+            && first.ends_with("runs with its memory unlocked\n"),
+        "{first}"
+    );
+    assert!(child.try_wait().unwrap().is_none(), "it runs on");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    assert_eq!(status.code(), Some(0), "{status}: {rest}");
+}

@@ -308,3 +308,109 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn real_time_settings_are_read() {
+    use floe_launch::rt::{Policy, RtSettings, Sched};
+    let plan = parse(
+        "l.toml",
+        &process_with(
+            "cpu_affinity = [1, 0]\nsched = { policy = \"fifo\", priority = 99 }\nmlockall = true\nrt_required = true",
+        ),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(
+        plan.processes[0].rt,
+        RtSettings {
+            cpu_affinity: vec![1, 0],
+            sched: Some(Sched {
+                policy: Policy::Fifo,
+                priority: 99
+            }),
+            mlockall: true,
+            required: true,
+        }
+    );
+    for (line, sched) in [
+        (
+            "sched = { policy = \"rr\", priority = 1 }",
+            Policy::RoundRobin,
+        ),
+        ("sched = { policy = \"other\" }", Policy::Other),
+        (
+            "sched = { policy = \"other\", priority = 0 }",
+            Policy::Other,
+        ),
+    ] {
+        let plan = parse("l.toml", &process_with(line), &[]).unwrap();
+        let rt = &plan.processes[0].rt;
+        assert_eq!(rt.sched.map(|s| s.policy), Some(sched), "{line}");
+        assert!(!rt.required && !rt.mlockall && rt.cpu_affinity.is_empty());
+    }
+    // Nothing asked: nothing to apply.
+    assert!(
+        parse("l.toml", &process_with(""), &[]).unwrap().processes[0]
+            .rt
+            .is_empty()
+    );
+    let plan = parse("l.toml", &process_with("cpu_affinity = [1023]"), &[]).unwrap();
+    assert_eq!(plan.processes[0].rt.cpu_affinity, [1023]);
+}
+
+#[test]
+fn bad_real_time_settings_are_refused_with_line_and_field() {
+    let e = err(&process_with("cpu_affinity = []"));
+    assert_at(&e, 4, "process[0].cpu_affinity", "empty list");
+    let e = err(&process_with("cpu_affinity = [0, 1024]"));
+    assert_at(
+        &e,
+        4,
+        "process[0].cpu_affinity[1]",
+        "CPU 1024 is outside 0..=1023",
+    );
+    let e = err(&process_with("cpu_affinity = [-1]"));
+    assert_at(&e, 4, "process[0].cpu_affinity[0]", "CPU -1 is outside");
+    let e = err(&process_with("cpu_affinity = [2, 3, 2]"));
+    assert_at(&e, 4, "process[0].cpu_affinity[2]", "CPU 2 is listed twice");
+    let e = err(&process_with(
+        "sched = { policy = \"deadline\", priority = 5 }",
+    ));
+    assert_at(
+        &e,
+        4,
+        "process[0].sched.policy",
+        "unknown policy \"deadline\" (policies: fifo, rr, other)",
+    );
+    let e = err(&process_with("sched = { policy = \"fifo\" }"));
+    assert_at(&e, 4, "process[0].sched.policy", "needs a priority 1..=99");
+    for p in [0, 100, -3] {
+        let e = err(&process_with(&format!(
+            "sched = {{ policy = \"rr\", priority = {p} }}"
+        )));
+        assert_at(
+            &e,
+            4,
+            "process[0].sched.priority",
+            &format!("priority {p} is outside 1..=99"),
+        );
+    }
+    let e = err(&process_with(
+        "sched = { policy = \"other\", priority = 5 }",
+    ));
+    assert_at(&e, 4, "process[0].sched.priority", "takes no priority");
+    // Unknown keys, in the table and beside it, and wrong types.
+    for line in [
+        "sched = { policy = \"fifo\", priority = 5, nice = 1 }",
+        "cpu_afinity = [0]",
+        "mlockall = \"yes\"",
+        "cpu_affinity = 0",
+        "rt_required = 1",
+    ] {
+        let s = err(&process_with(line)).to_string();
+        assert!(s.starts_with("l.toml:4:"), "{line}: {s}");
+    }
+    // On its own line further down, the line is that one.
+    let e = err(&process_with("args = []\ncpu_affinity = [\n  0,\n  0,\n]"));
+    assert_at(&e, 7, "process[0].cpu_affinity[1]", "listed twice");
+}

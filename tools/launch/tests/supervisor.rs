@@ -434,3 +434,264 @@ args = ["30"]
         assert!(gone(pid), "{pid}");
     }
 }
+
+/// The value of `key` in `/proc/<pid>/status` as saved in `file`.
+fn status_field(file: &std::path::Path, key: &str) -> String {
+    let s = std::fs::read_to_string(file).unwrap();
+    s.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .map(|v| v.trim().to_string())
+        .unwrap_or_else(|| panic!("no {key} in {s}"))
+}
+
+/// (rt_priority, policy) from a saved `/proc/<pid>/stat` (fields 40 and 41).
+fn sched_of(file: &std::path::Path) -> (u32, u32) {
+    let s = std::fs::read_to_string(file).unwrap();
+    // The fields after the parenthesised command name start at field 3.
+    let rest: Vec<u32> = s
+        .rsplit_once(") ")
+        .unwrap()
+        .1
+        .split_whitespace()
+        .skip(1)
+        .map(|f| f.parse().unwrap_or(0))
+        .collect();
+    (rest[40 - 4], rest[41 - 4])
+}
+
+/// A process that saves its own /proc status and stat and its FLOE_ environment in `d`.
+fn introspecting(d: &std::path::Path, settings: &str) -> String {
+    format!(
+        r#"
+[[process]]
+name = "rt"
+binary = "sh"
+args = ["-c", "cat /proc/$$/status > {d}/status; cat /proc/$$/stat > {d}/stat; echo \"$FLOE_MLOCKALL $FLOE_RT_REQUIRED\" > {d}/env"]
+critical = true
+{settings}
+"#,
+        d = d.display()
+    )
+}
+
+#[test]
+fn affinity_and_scheduling_reach_the_process_and_mlockall_its_environment() {
+    let d = scratch("rt");
+    let text = introspecting(
+        d.path(),
+        "cpu_affinity = [0]\nsched = { policy = \"fifo\", priority = 10 }\nmlockall = true",
+    );
+    let plan = parse("t.toml", &text, &[]).unwrap();
+    let report = run(&plan, &quiet(), &Shutdown::manual(), &mut |_, _, _| {});
+    assert_eq!(report.exit_code(), 0, "{}", report.table());
+    assert_eq!(
+        status_field(&d.path().join("status"), "Cpus_allowed_list:"),
+        "0"
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.path().join("env")).unwrap(),
+        "1 0\n"
+    );
+    let rt = report.processes[0].rt.clone().unwrap();
+    assert!(
+        rt.applied.contains(&"cpu_affinity = [0]".to_string()),
+        "{rt:?}"
+    );
+    let (prio, policy) = sched_of(&d.path().join("stat"));
+    if rt.refused.is_empty() {
+        // Permitted (root here): SCHED_FIFO at 10.
+        assert!(
+            rt.applied.contains(&"sched = fifo 10".to_string()),
+            "{rt:?}"
+        );
+        assert_eq!((prio, policy), (10, libc::SCHED_FIFO as u32));
+        let line = rt.line("rt");
+        assert!(
+            line.starts_with(
+                "floe launch: rt: applied cpu_affinity = [0], sched = fifo 10, mlockall requested"
+            ),
+            "{line}"
+        );
+    } else {
+        // Not permitted: a warning, and it ran anyway in the normal class.
+        assert_eq!(rt.refused[0].setting, "sched = fifo 10");
+        assert!(
+            rt.line("rt")
+                .starts_with("floe launch: warning: rt: sched = fifo 10 refused")
+        );
+        assert_eq!(policy, libc::SCHED_OTHER as u32);
+    }
+}
+
+#[test]
+fn an_absent_cpu_is_a_warning_or_with_rt_required_stops_the_stack_naming_it() {
+    let d = scratch("rt-absent");
+    let plan = parse(
+        "t.toml",
+        &introspecting(d.path(), "cpu_affinity = [1000]"),
+        &[],
+    )
+    .unwrap();
+    let report = run(&plan, &quiet(), &Shutdown::manual(), &mut |_, _, _| {});
+    assert_eq!(report.exit_code(), 0, "ran without it: {}", report.table());
+    let rt = report.processes[0].rt.clone().unwrap();
+    assert_eq!(rt.refused.len(), 1);
+    assert!(rt.refused[0].reason.contains("os error 22"), "{rt:?}");
+    // It runs where the supervisor may.
+    let ours = std::fs::read_to_string("/proc/self/status").unwrap();
+    let ours = ours
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .unwrap()
+        .trim();
+    assert_eq!(
+        status_field(&d.path().join("status"), "Cpus_allowed_list:"),
+        ours
+    );
+
+    let d = scratch("rt-required");
+    let mut text = introspecting(d.path(), "cpu_affinity = [1000]\nrt_required = true");
+    text.push_str("[[process]]\nname = \"later\"\nbinary = \"sh\"\nargs = [\"-c\", \"exit 0\"]\nafter = [\"rt\"]\n");
+    let plan = parse("t.toml", &text, &[]).unwrap();
+    let report = run(&plan, &quiet(), &Shutdown::manual(), &mut |_, _, _| {});
+    assert!(
+        matches!(&report.outcome, RunOutcome::RtRefused { name, setting, reason }
+            if name == "rt" && setting == "cpu_affinity = [1000]" && reason.contains("os error 22")),
+        "{:?}",
+        report.outcome
+    );
+    assert_eq!(report.exit_code(), 1);
+    assert!(!d.path().join("status").exists(), "the program never ran");
+    assert_eq!(report.processes[0].exit, None);
+    assert_eq!(report.processes[1].exit, None);
+    let reason = report.reason();
+    assert!(
+        reason.starts_with(
+            "cannot start rt: cpu_affinity = [1000] refused: Invalid argument (os error 22)"
+        ) && reason.ends_with("(rt_required = true); stack stopped"),
+        "{reason}"
+    );
+}
+
+/// `floe launch` on `text` (in `d`), optionally under `capsh` without CAP_SYS_NICE: its
+/// exit code and stderr.
+fn floe_launch(d: &std::path::Path, text: &str, without_sys_nice: bool) -> (Option<i32>, String) {
+    let file = d.join("l.toml");
+    std::fs::write(&file, text).unwrap();
+    let launch = env!("CARGO_BIN_EXE_floe-launch");
+    let mut cmd = if without_sys_nice {
+        let mut c = std::process::Command::new("capsh");
+        c.arg("--drop=cap_sys_nice")
+            .arg("--")
+            .arg("-c")
+            .arg("exec \"$0\" --no-color \"$1\"")
+            .arg(launch)
+            .arg(&file);
+        c
+    } else {
+        let mut c = std::process::Command::new(launch);
+        c.arg("--no-color").arg(&file);
+        c
+    };
+    let out = cmd.stdin(std::process::Stdio::null()).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn floe_launch_prints_one_line_per_process_with_settings() {
+    let d = scratch("rt-cli");
+    let text = r#"
+[[process]]
+name = "pinned"
+binary = "sh"
+args = ["-c", "exit 0"]
+cpu_affinity = [0]
+[[process]]
+name = "far"
+binary = "sh"
+args = ["-c", "exit 0"]
+cpu_affinity = [1000]
+[[process]]
+name = "plain"
+binary = "sh"
+args = ["-c", "exit 0"]
+"#;
+    let (code, err) = floe_launch(d.path(), text, false);
+    assert_eq!(code, Some(0), "{err}");
+    let ours: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("floe launch:"))
+        .collect();
+    assert_eq!(ours.len(), 2, "{err}");
+    assert!(
+        ours.contains(&"floe launch: pinned: applied cpu_affinity = [0]"),
+        "{err}"
+    );
+    assert!(
+        ours.iter().any(|l| l.starts_with("floe launch: warning: far: cpu_affinity = [1000] refused: Invalid argument (os error 22)")
+            && l.ends_with("runs without it (rt_required = false)")),
+        "{err}"
+    );
+
+    let (code, err) = floe_launch(
+        d.path(),
+        &text.replace(
+            "cpu_affinity = [1000]",
+            "cpu_affinity = [1000]\nrt_required = true",
+        ),
+        false,
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        err.lines()
+            .filter(|l| l.contains("cpu_affinity = [1000]"))
+            .count(),
+        1,
+        "one error line: {err}"
+    );
+    assert!(
+        err.contains(
+            "cannot start far: cpu_affinity = [1000] refused: Invalid argument (os error 22)"
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn real_time_scheduling_without_the_privilege_is_a_warning_or_fatal() {
+    if std::process::Command::new("capsh")
+        .arg("--drop=cap_sys_nice")
+        .arg("--")
+        .arg("-c")
+        .arg("exit 0")
+        .status()
+        .map_or(true, |s| !s.success())
+    {
+        eprintln!("skipped: capsh cannot drop CAP_SYS_NICE here");
+        return;
+    }
+    let d = scratch("rt-eperm");
+    let text = "[[process]]\nname = \"rt\"\nbinary = \"sh\"\nargs = [\"-c\", \"exit 0\"]\nsched = { policy = \"fifo\", priority = 10 }\n";
+    let (code, err) = floe_launch(d.path(), text, true);
+    // RLIMIT_RTPRIO may allow it without the capability; then there is nothing to refuse.
+    if err.contains("floe launch: rt: applied sched = fifo 10") {
+        eprintln!("skipped: RLIMIT_RTPRIO allows fifo 10 without CAP_SYS_NICE");
+        return;
+    }
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("floe launch: warning: rt: sched = fifo 10 refused: Operation not permitted (os error 1) (needs CAP_SYS_NICE"),
+        "{err}"
+    );
+    let (code, err) = floe_launch(d.path(), &format!("{text}rt_required = true\n"), true);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(
+            "cannot start rt: sched = fifo 10 refused: Operation not permitted (os error 1)"
+        ) && err.contains("(rt_required = true); stack stopped"),
+        "{err}"
+    );
+}
