@@ -14,6 +14,10 @@
 //! waited for. The last stderr line of every child is kept, printed or not, and ends the
 //! failure line ([`RunReport::reason`]).
 //!
+//! A process's real-time settings ([`crate::rt`]) are applied as it starts, with one line
+//! saying what was applied or refused; a refused one with `rt_required` stops the run
+//! ([`RunOutcome::RtRefused`]).
+//!
 //! ```no_run
 //! use floe_launch::{launch_file, supervisor::{run, Options}};
 //! let plan = launch_file::load("stack.toml".as_ref(), &[]).unwrap();
@@ -524,15 +528,12 @@ pub fn run(
             match spawn(slots[i].spec, i, &tx) {
                 Ok((child, rt)) => {
                     let slot = &mut slots[i];
-                    // A fatal refusal is the run's reason, printed at its end.
-                    if !slot.spec.rt.is_empty() && rt.fatal().is_none() {
-                        // Once at the first start, and again only if a restart fares otherwise.
+                    if !slot.spec.rt.is_empty() {
+                        // Once at the first start, again only if a restart fares otherwise;
+                        // a fatal refusal is the run's reason, printed at its end.
                         let line = rt.line(&slot.spec.name);
-                        if slot
-                            .rt
-                            .as_ref()
-                            .is_none_or(|old| old.line(&slot.spec.name) != line)
-                        {
+                        let printed = slot.rt.as_ref().map(|old| old.line(&slot.spec.name));
+                        if rt.fatal().is_none() && printed.as_ref() != Some(&line) {
                             let _ = writeln!(std::io::stderr(), "{line}");
                         }
                         slot.rt = Some(rt.clone());

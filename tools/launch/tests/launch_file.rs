@@ -205,11 +205,16 @@ fn real_launch_files() -> Vec<String> {
             *t = t.replace(&format!("\"{b}\""), "\"sh\"");
         }
     }
+    // And one with every real-time setting, inline table and list included.
+    texts.push(
+        "[[process]]\nname = \"rt\"\nbinary = \"sh\"\ncpu_affinity = [0, 1]\nsched = { policy = \"fifo\", priority = 20 }\nmlockall = true\nrt_required = true\n[[process]]\nname = \"other\"\nbinary = \"sh\"\nsched = { policy = \"other\" }\ncpu_affinity = [\n  1,\n]\n"
+            .to_string(),
+    );
     texts
 }
 
 /// Replacements a hostile user might type for a value or a key.
-const TOKENS: [&str; 16] = [
+const TOKENS: [&str; 20] = [
     "nan",
     "-1",
     "1e300",
@@ -226,6 +231,10 @@ const TOKENS: [&str; 16] = [
     "4294967296",
     "\"scan\"",
     "\"drive\"",
+    "\"rr\"",
+    "1024",
+    "[]",
+    "{ policy = \"other\", priority = 3 }",
 ];
 
 #[derive(Debug, Clone)]

@@ -564,6 +564,8 @@ fn an_absent_cpu_is_a_warning_or_with_rt_required_stops_the_stack_naming_it() {
     assert!(!d.path().join("status").exists(), "the program never ran");
     assert_eq!(report.processes[0].exit, None);
     assert_eq!(report.processes[1].exit, None);
+    let rt = report.processes[0].rt.as_ref().unwrap();
+    assert!(rt.fatal().is_some() && rt.applied.is_empty(), "{rt:?}");
     let reason = report.reason();
     assert!(
         reason.starts_with(
@@ -692,6 +694,25 @@ fn real_time_scheduling_without_the_privilege_is_a_warning_or_fatal() {
         err.contains(
             "cannot start rt: sched = fifo 10 refused: Operation not permitted (os error 1)"
         ) && err.contains("(rt_required = true); stack stopped"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_settings_line_is_printed_once_across_restarts() {
+    let d = scratch("rt-restart");
+    let text = "[[process]]\nname = \"flaky\"\nbinary = \"sh\"\nargs = [\"-c\", \"exit 7\"]\nrestart = \"on-failure\"\nmax_restarts = 2\nrestart_delay_s = 0.01\ncpu_affinity = [0]\n";
+    let (code, err) = floe_launch(d.path(), text, false);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        err.lines().filter(|l| l.contains("restarting")).count(),
+        2,
+        "{err}"
+    );
+    let settings: Vec<&str> = err.lines().filter(|l| l.contains("cpu_affinity")).collect();
+    assert_eq!(
+        settings,
+        ["floe launch: flaky: applied cpu_affinity = [0]"],
         "{err}"
     );
 }
