@@ -37,7 +37,8 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const PACKAGES: [&str; 7] = [
+const PACKAGES: [&str; 8] = [
+    "floe-lidar",
     "floe-sim",
     "floe-drive",
     "floe-slam",
@@ -173,6 +174,26 @@ impl Processes {
                 .stdin(Stdio::null())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::inherit()),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        child.capture_stdout();
+        let pid = child.id();
+        self.children.push(child);
+        pid
+    }
+
+    /// Starts `name` with exactly `args`, its stderr and stdout captured together (for
+    /// `floe launch`, which writes its children's lines to stderr).
+    pub fn spawn_merged(&mut self, name: &str, args: &[&str]) -> u32 {
+        let mut child = Process::spawn(
+            name,
+            Command::new("sh")
+                .arg("-c")
+                .arg("exec \"$0\" \"$@\" 2>&1")
+                .arg(bin(name))
+                .args(args)
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped()),
         )
         .unwrap_or_else(|e| panic!("{e}"));
         child.capture_stdout();

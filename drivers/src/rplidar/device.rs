@@ -145,9 +145,14 @@ impl EmulatedLidar {
         }
     }
 
-    /// Fault injection: what `GET_HEALTH` reports (an error also refuses scans).
+    /// Fault injection: what `GET_HEALTH` reports. An error is a protection stop: a running
+    /// scan stops and scans are refused until a `RESET` (which clears it, as it does on an
+    /// A2 whose cause of the stop went away).
     pub fn set_health(&mut self, h: Health) {
         self.health = h;
+        if matches!(h, Health::Error(_)) {
+            self.scan = None;
+        }
     }
 
     /// Fault injection: a silent device ignores every request and sends nothing.
@@ -262,6 +267,9 @@ impl EmulatedLidar {
             cmd::STOP => self.scan = None,
             cmd::RESET => {
                 self.scan = None;
+                if matches!(self.health, Health::Error(_)) {
+                    self.health = Health::Good;
+                }
                 out.write_all(
                     b"RP LIDAR System.\r\nFirmware Ver 1.29 - rtm, HW Ver 7\r\nModel: 28\r\n",
                 )?;

@@ -22,15 +22,15 @@ use floe_drive::serial::{LinkStats, MotorsArg, PID_RATE_HZ, SerialMotors};
 use floe_drive::{DriveConfig, DriveNode};
 use floe_runtime::latency::{Latency, LatencySummary};
 use floe_runtime::{ProcessArgs, Shutdown, positive_f64, say, seconds};
-use sim::kinematics::EncoderTicks;
-use sim::robot::WheelSpeeds;
-use std::time::Instant;
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{
     Action, EStop, FloeNode, Listener, MIN_TIMED_WAIT, Pose2D, Publisher, Subscriber, Topic,
     WaitMode, WheelCommand, WheelTicks, monotonic_ns,
 };
+use sim::kinematics::EncoderTicks;
+use sim::robot::WheelSpeeds;
 use sim::scenario::Scenario;
+use std::time::Instant;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
@@ -179,7 +179,9 @@ fn run_serial(
         // One line per kind of failure, not one per frame of a controller that stays away.
         let text = e.to_string();
         if text != *last {
-            eprintln!("floe-drive: motor controller: {text}; wheels commanded to zero, reconnecting");
+            eprintln!(
+                "floe-drive: motor controller: {text}; wheels commanded to zero, reconnecting"
+            );
             *last = text;
         }
     };
@@ -189,7 +191,9 @@ fn run_serial(
     };
     while !shutdown.requested() {
         let now = Instant::now();
-        let wait = next_frame.saturating_duration_since(now).max(MIN_TIMED_WAIT);
+        let wait = next_frame
+            .saturating_duration_since(now)
+            .max(MIN_TIMED_WAIT);
         stats.wakeup();
         waitset.wait_and_consume(listeners, wait)?;
         let now = Instant::now();
@@ -216,7 +220,9 @@ fn run_serial(
             drive.on_action(&a, &mut cmd);
             cmds.publish(&cmd)?;
             match motors.command(wheels(&cmd), now) {
-                Ok(true) => latency.record_ns(monotonic_ns().saturating_sub(a.header.origin_stamp_ns)),
+                Ok(true) => {
+                    latency.record_ns(monotonic_ns().saturating_sub(a.header.origin_stamp_ns))
+                }
                 Ok(false) => {}
                 Err(e) => report(&e, &mut last_error),
             }
@@ -229,7 +235,10 @@ fn run_serial(
         if next_frame < now {
             next_frame = now + period;
         }
-        stats.on_tick(odom.sent() + cmds.sent(), actions.missed() + estops.missed());
+        stats.on_tick(
+            odom.sent() + cmds.sent(),
+            actions.missed() + estops.missed(),
+        );
         let t0 = monotonic_ns();
         match motors.frame(now) {
             Ok(Some(c)) => {
@@ -256,7 +265,10 @@ fn run_serial(
         }
     }
     motors.stop();
-    stats.finish(odom.sent() + cmds.sent(), actions.missed() + estops.missed());
+    stats.finish(
+        odom.sent() + cmds.sent(),
+        actions.missed() + estops.missed(),
+    );
     let line = SerialReport {
         motors: "serial".into(),
         link: motors.stats(),

@@ -145,13 +145,21 @@ impl DriveNode {
             self.drive.relatch_encoders();
         }
         self.drive.on_ticks(counts);
-        let (ds, dtheta) = if plausible { self.drive.odometry().delta } else { (0.0, 0.0) };
+        let (ds, dtheta) = if plausible {
+            self.drive.odometry().delta
+        } else {
+            (0.0, 0.0)
+        };
         let (x, y, theta) = self.drive.odometry().pose_f64();
         odom.header = Header::at(stamp_ns);
         odom.x = x;
         odom.y = y;
         odom.theta = theta;
-        (odom.v, odom.omega) = if dt > 0.0 { (ds / dt, dtheta / dt) } else { (0.0, 0.0) };
+        (odom.v, odom.omega) = if dt > 0.0 {
+            (ds / dt, dtheta / dt)
+        } else {
+            (0.0, 0.0)
+        };
         plausible
     }
 
@@ -379,7 +387,11 @@ mod tests {
         let mut odom = Pose2D::default();
         let counts = |l, r| EncoderTicks { left: l, right: r };
         assert!(n.on_encoders(counts(5000, 5000), 1_000_000_000, &mut odom));
-        assert_eq!((odom.x, odom.v), (0.0, 0.0), "the first reading is the baseline");
+        assert_eq!(
+            (odom.x, odom.v),
+            (0.0, 0.0),
+            "the first reading is the baseline"
+        );
         // 40 ticks in 1/30 s on both wheels: straight ahead
         let t1 = 1_000_000_000 + 33_333_333;
         assert!(n.on_encoders(counts(5040, 5040), t1, &mut odom));

@@ -271,7 +271,12 @@ mod tests {
 
     #[test]
     fn a_missing_port_fails_and_backs_off() {
-        let mut m = SerialMotors::new("/dev/floe-no-such-tty", DEFAULT_BAUD, 1200, Duration::from_millis(50));
+        let mut m = SerialMotors::new(
+            "/dev/floe-no-such-tty",
+            DEFAULT_BAUD,
+            1200,
+            Duration::from_millis(50),
+        );
         let t0 = Instant::now();
         assert!(m.connect(t0).is_err());
         // within the back-off nothing is tried

@@ -222,10 +222,16 @@ mod tests {
         // floe's beam 180 is straight ahead (angle 0)
         assert_eq!(scan.ranges[180], 1.5);
         assert!(scan.ranges[90].is_infinite() && scan.ranges[270].is_infinite());
-        assert_eq!(scan.header.stamp_ns, 50_000_000 - 2 * 84 * 10 * 1_000_000_000 / 256_000);
+        assert_eq!(
+            scan.header.stamp_ns,
+            50_000_000 - 2 * 84 * 10 * 1_000_000_000 / 256_000
+        );
         let mut stats = FillStats::default();
         stats.record(fill, &scan.ranges);
-        assert_eq!((stats.min_returns, stats.all_policy_beams), (fill.returns, 0));
+        assert_eq!(
+            (stats.min_returns, stats.all_policy_beams),
+            (fill.returns, 0)
+        );
         let _ = EmulatedLidar::new(EmulatedConfig::default());
     }
 }

@@ -15,9 +15,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{Parser, ValueEnum};
-use floe_devices::rplidar::{
-    BeamConfig, Counters, Lidar, LidarConfig, Revolution, ScanMode,
-};
+use floe_devices::rplidar::{BeamConfig, Counters, Lidar, LidarConfig, Revolution, ScanMode};
 use floe_devices::serial;
 use floe_lidar::{Backoff, FillStats, ScanWriter, start_device};
 use floe_runtime::latency::{Latency, LatencySummary};

@@ -19,6 +19,10 @@ use sim::scenario::Scenario;
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
+/// With `--hold-at-goal`, the robot stops once its estimate is this fraction of the
+/// scenario's goal tolerance from the goal.
+const HOLD_FRACTION: f32 = 0.8;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "floe-policy",
@@ -39,7 +43,7 @@ struct Args {
     /// The shield's Priority occupancy threshold, in [0, 1].
     #[arg(long, default_value_t = DEFAULT_PRIORITY_THRESHOLD, value_parser = unit_interval_f32)]
     shield_threshold: f32,
-    /// Stop on arrival (within the scenario's goal tolerance) and stand still until the next
+    /// Stop on arrival (within 80 % of the scenario's goal tolerance) and stand still until the next
     /// goal, as on a robot; in the simulator the episode ends at the goal instead.
     #[arg(long)]
     hold_at_goal: bool,
@@ -53,7 +57,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     });
     let mut decide = PolicyNode::new(policy, scenario.lidar, shield);
     if args.hold_at_goal {
-        decide = decide.hold_at_goal(scenario.goal_tolerance);
+        // Stop a little inside the tolerance: the estimate is a few centimetres off the
+        // truth, and a robot that stopped on its edge would stand just outside it.
+        decide = decide.hold_at_goal(HOLD_FRACTION * scenario.goal_tolerance);
     }
     let node = FloeNode::builder("floe-policy")
         .namespace(args.common.namespace()?)

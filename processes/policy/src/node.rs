@@ -219,26 +219,38 @@ mod tests {
         n.on_goal(&goal()); // (6, 1)
         n.on_scan(&scan(100, 5.0));
         n.on_pose_estimate(&pose(100, 1.0));
-        let far = n.on_trajectory_occupancy(&occupancy(100, [0.0; 5])).unwrap();
+        let far = n
+            .on_trajectory_occupancy(&occupancy(100, [0.0; 5]))
+            .unwrap();
         assert!(far.index < Action::HOLD && far.v > 0.0);
         // within the tolerance: stand still, and keep standing even if the pose drifts out
         n.on_scan(&scan(200, 5.0));
         n.on_pose_estimate(&pose(200, 5.8));
-        let at = n.on_trajectory_occupancy(&occupancy(200, [0.0; 5])).unwrap();
+        let at = n
+            .on_trajectory_occupancy(&occupancy(200, [0.0; 5]))
+            .unwrap();
         assert_eq!((at.index, at.v, at.omega), (Action::HOLD, 0.0, 0.0));
         assert_eq!(at.header.origin_stamp_ns, 200);
         n.on_pose_estimate(&pose(300, 5.0));
-        let still = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        let still = n
+            .on_trajectory_occupancy(&occupancy(300, [0.0; 5]))
+            .unwrap();
         assert_eq!(still.index, Action::HOLD);
         // a new goal: drive again; a cleared goal: hold; a malformed one changes nothing
         n.on_goal(&Goal::at(Header::at(301), 1.0, 1.0));
-        let back = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        let back = n
+            .on_trajectory_occupancy(&occupancy(300, [0.0; 5]))
+            .unwrap();
         assert!(back.index < Action::HOLD);
         n.on_goal(&Goal::at(Header::at(302), f64::NAN, 1.0));
-        let same = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        let same = n
+            .on_trajectory_occupancy(&occupancy(300, [0.0; 5]))
+            .unwrap();
         assert_eq!(same.q_values, back.q_values);
         n.on_goal(&Goal::cleared(Header::at(303)));
-        let cleared = n.on_trajectory_occupancy(&occupancy(300, [0.0; 5])).unwrap();
+        let cleared = n
+            .on_trajectory_occupancy(&occupancy(300, [0.0; 5]))
+            .unwrap();
         assert_eq!(cleared.index, Action::HOLD);
     }
 
@@ -248,7 +260,9 @@ mod tests {
         n.on_goal(&goal());
         n.on_scan(&scan(200, 5.0));
         n.on_pose_estimate(&pose(200, 5.9));
-        let a = n.on_trajectory_occupancy(&occupancy(200, [0.0; 5])).unwrap();
+        let a = n
+            .on_trajectory_occupancy(&occupancy(200, [0.0; 5]))
+            .unwrap();
         assert!(a.index < Action::HOLD);
     }
 

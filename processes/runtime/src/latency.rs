@@ -74,4 +74,3 @@ impl Latency {
         self.hist.reset();
     }
 }
-

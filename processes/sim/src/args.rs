@@ -60,6 +60,19 @@ pub struct SimArgs {
     /// Write the ground-truth trajectory here as CSV (episode,tick,x,y,theta; exact f32 values).
     #[arg(long)]
     pub trajectory: Option<std::path::PathBuf>,
+    /// Emulate the paper's robot instead: an RPLIDAR and a ROSArduinoBridge motor
+    /// controller on pseudo-terminals linked as DIR/rplidar and DIR/motors, for floe-lidar
+    /// and `floe-drive --motors serial:DIR/motors` (real time, one episode).
+    #[arg(long, value_name = "DIR")]
+    pub emulate: Option<std::path::PathBuf>,
+    /// With --emulate: device faults, KIND@START[+DURATION] in seconds (lidar-close,
+    /// lidar-health, lidar-garbage, motor-silent, motor-garbled); repeatable or
+    /// comma-separated.
+    #[arg(long, requires = "emulate", value_delimiter = ',')]
+    pub fault: Vec<crate::emulate::Fault>,
+    /// With --emulate: do not publish the scenario's goal (set one with `floe goal`).
+    #[arg(long, requires = "emulate")]
+    pub no_goal: bool,
 }
 
 impl SimArgs {

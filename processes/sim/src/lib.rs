@@ -22,6 +22,7 @@
 
 pub mod args;
 pub mod clock;
+pub mod emulate;
 pub mod node;
 pub mod ports;
 pub mod ready;
@@ -104,6 +105,16 @@ impl SimCore {
 
     pub fn world(&self) -> &World {
         &self.world
+    }
+
+    /// Steps the world `dt_s` seconds a tick from now on (the emulated robot steps once per
+    /// PID frame); the episode's timeout stays in seconds. Call before
+    /// [`SimCore::start_episode`].
+    pub fn set_period(&mut self, dt_s: f32) {
+        let mut scenario = self.world.scenario().clone();
+        scenario.dt = dt_s;
+        self.world = World::new(&scenario, self.seed);
+        self.tracker = EpisodeTracker::new(&self.world);
     }
 
     pub fn tracker(&self) -> &EpisodeTracker {

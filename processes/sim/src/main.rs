@@ -12,6 +12,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Parser;
 use floe_runtime::Shutdown;
+use floe_sim::emulate::{Emulator, EmulatorPorts};
 use floe_sim::{SimArgs, SimInputs, SimNode, SimPublishers};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{FloeNode, monotonic_ns};
@@ -27,6 +28,9 @@ enum RunEnd {
 }
 
 fn run(args: &SimArgs, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<RunEnd> {
+    if let Some(dir) = &args.emulate {
+        return run_emulated(args, dir, shutdown, stats);
+    }
     let core = args.core()?;
     let node = FloeNode::builder("floe-sim")
         .namespace(args.common.namespace()?)
@@ -84,6 +88,69 @@ fn run(args: &SimArgs, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Re
         }
     }
     Ok(RunEnd::Done { all_goal })
+}
+
+/// `--emulate DIR`: the emulated robot, in real time, until its episode ends.
+fn run_emulated(
+    args: &SimArgs,
+    dir: &std::path::Path,
+    shutdown: &Shutdown,
+    stats: &mut LoopStats,
+) -> anyhow::Result<RunEnd> {
+    let mut core = args.core()?;
+    core.set_period(1.0 / floe_sim::emulate::FRAME_HZ as f32);
+    core.start_episode(0);
+    let node = FloeNode::builder("floe-sim")
+        .namespace(args.common.namespace()?)
+        .create()?;
+    let _claim = node.claim("floe-sim")?;
+    let mut emulator = Emulator::new(core, dir, args.fault.clone())?;
+    let (lidar, motors) = emulator.links();
+    eprintln!(
+        "floe-sim: emulated robot: RPLIDAR on {}, motor controller on {}",
+        lidar.display(),
+        motors.display()
+    );
+    let ports = EmulatorPorts::open(&node, !args.no_goal)?;
+    ports.publish_goal(emulator.core())?;
+    let mut trajectory = match &args.trajectory {
+        Some(path) => Some(floe_sim::trajectory::Writer::create(path)?),
+        None => None,
+    };
+    let result = (|| -> anyhow::Result<RunEnd> {
+        let outcome = loop {
+            if shutdown.requested() {
+                break None;
+            }
+            let Some(outcome) = emulator.serve()? else {
+                continue;
+            };
+            stats.on_tick(ports.sent(), 0);
+            if let Some(w) = trajectory.as_mut() {
+                w.write_pose(emulator.core())?;
+            }
+            ports.publish_frame(emulator.core())?;
+            if outcome.is_done() || args.out_of_ticks(emulator.core().world().tick()) {
+                break Some(outcome);
+            }
+        };
+        stats.finish(ports.sent(), 0);
+        if let Some(w) = trajectory.as_mut() {
+            w.flush()?;
+        }
+        let summary = emulator.core().summary(&floe_sim::Latency::new());
+        summary
+            .write_line(std::io::stdout().lock())
+            .context("writing the summary")?;
+        Ok(match outcome {
+            None => RunEnd::Interrupted,
+            Some(o) => RunEnd::Done {
+                all_goal: o == Outcome::Goal,
+            },
+        })
+    })();
+    emulator.remove_links();
+    result
 }
 
 fn main() -> ExitCode {

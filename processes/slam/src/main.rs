@@ -15,7 +15,8 @@ use floe_runtime::{ProcessArgs, Shutdown, at_least_one};
 use floe_slam::{Slam, SlamConfig, SlamNode, SlamStep};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{
-    EpisodeStatus, FloeNode, LaserScan, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy, WaitMode, Waiter,
+    EpisodeStatus, FloeNode, LaserScan, OccupancyGrid, Pose2D, Topic, TrajectoryOccupancy,
+    WaitMode, Waiter,
 };
 use sim::scenario::Scenario;
 
@@ -71,7 +72,10 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     // step on whichever of the two completes a scan's pair, so they wake on both.
     let mode = args.common.wait_mode();
     let waiter = Waiter::new(node.listener_on(Topic::Odom)?, mode);
-    let wake_on = [node.listener_on(Topic::Odom)?, node.listener_on(Topic::Scan)?];
+    let wake_on = [
+        node.listener_on(Topic::Odom)?,
+        node.listener_on(Topic::Scan)?,
+    ];
     let waitset = node.waitset()?;
     let _attached = match (args.async_sensors, mode) {
         (true, WaitMode::Event) => Some(waitset.attach_all(&wake_on)?),
@@ -101,7 +105,9 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     while !shutdown.requested() {
         if args.async_sensors {
             match mode {
-                WaitMode::Event => waitset.wait_and_consume(&wake_on, Duration::from_millis(100))?,
+                WaitMode::Event => {
+                    waitset.wait_and_consume(&wake_on, Duration::from_millis(100))?
+                }
                 WaitMode::BusyPoll => std::thread::yield_now(),
             }
             while let Some(e) = episodes.receive()? {

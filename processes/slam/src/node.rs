@@ -128,7 +128,8 @@ impl SlamNode {
     /// here or at a later [`SlamNode::on_odometry`].
     pub fn on_scan(&mut self, scan: &LaserScan) -> Option<SlamStep> {
         let origin = scan.header.origin_stamp_ns;
-        self.scans.push_with(origin, |r| r.copy_from_slice(&scan.ranges));
+        self.scans
+            .push_with(origin, |r| r.copy_from_slice(&scan.ranges));
         if !self.asynchronous {
             return None;
         }
@@ -383,12 +384,19 @@ mod tests {
         };
         let x0 = s.start.x;
         // odometry at 1000 and 1300 ns, a scan stamped 1100 between them
-        assert!(node.on_odometry(&at(1000, x0, 0.0)).is_none(), "no scan yet");
+        assert!(
+            node.on_odometry(&at(1000, x0, 0.0)).is_none(),
+            "no scan yet"
+        );
         let scan = scan_at(&world, 1100, 0.0);
         let early = scan_at(&world, 1050, 0.0);
         assert!(node.on_scan(&early).is_none(), "no odometry after it yet");
         assert!(node.on_scan(&scan).is_none());
-        assert_eq!(node.skipped_scans(), 1, "the newer scan replaced the waiting one");
+        assert_eq!(
+            node.skipped_scans(),
+            1,
+            "the newer scan replaced the waiting one"
+        );
         let step = node.on_odometry(&at(1300, x0 + 0.3, 0.3)).unwrap();
         let want_pose = Pose2::new(x0 + 0.1, s.start.y, 0.1);
         let want = reference(&s, &[(&scan, want_pose)]);
@@ -401,7 +409,13 @@ mod tests {
         let covered = scan_at(&world, 1350, 0.01);
         let step = node.on_scan(&covered).unwrap();
         let want_pose = Pose2::new(x0 + 0.35, s.start.y, 0.3);
-        let want = reference(&s, &[(&scan, Pose2::new(x0 + 0.1, s.start.y, 0.1)), (&covered, want_pose)]);
+        let want = reference(
+            &s,
+            &[
+                (&scan, Pose2::new(x0 + 0.1, s.start.y, 0.1)),
+                (&covered, want_pose),
+            ],
+        );
         assert_eq!(step.occupancy.support, want[1].support);
         assert_eq!(node.slam().steps(), 2);
     }

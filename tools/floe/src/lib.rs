@@ -43,10 +43,7 @@ pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
         ("slam", "the SLAM-lite process"),
         ("policy", "the policy process"),
         ("drive", "the motor drive process"),
-        (
-            "goal",
-            "give a running stack its next goal, or clear it",
-        ),
+        ("goal", "give a running stack its next goal, or clear it"),
         (
             "estop",
             "engage or release the latching e-stop of a running stack",

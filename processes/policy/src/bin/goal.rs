@@ -46,7 +46,9 @@ fn coordinate(s: &str) -> Result<f64, String> {
         .parse()
         .map_err(|_| format!("{s:?} is not a number"))?;
     if !v.is_finite() {
-        return Err(format!("{s:?} is not finite: a goal needs finite coordinates"));
+        return Err(format!(
+            "{s:?} is not finite: a goal needs finite coordinates"
+        ));
     }
     if v.abs() > MAX_COORDINATE_M {
         return Err(format!("{v} m is beyond +-{MAX_COORDINATE_M} m"));
