@@ -214,6 +214,55 @@ fn bad_flags_and_names_are_refused() {
     refused(&["launch", "x.toml", "--set", "novalue"], &["key=value"]);
     refused(&["up", "--speed", "0", "--headless"], &["--speed"]);
     refused(&["no-such-command"], &["no-such-command"]);
+    // the robot's drivers, the emulator and floe goal
+    refused(&["lidar", "--ns", &ns, "--baud", "12"], &["--baud"]);
+    refused(&["lidar", "--ns", &ns, "--mode", "turbo"], &["turbo"]);
+    refused(
+        &["lidar", "--ns", &ns, "--min-quality", "64"],
+        &["--min-quality"],
+    );
+    refused(
+        &["lidar", "--ns", &ns, "--range-min", "-1"],
+        &["--range-min"],
+    );
+    refused(
+        &[
+            "lidar",
+            "--ns",
+            &ns,
+            "--range-min",
+            "5",
+            "--range-max",
+            "2",
+            "--port",
+            "/dev/null",
+        ],
+        &["--range-min (5 m) must be below --range-max (2 m)"],
+    );
+    refused(&["drive", "--ns", &ns, "--motors", "usb"], &["serial:PATH"]);
+    refused(
+        &["drive", "--ns", &ns, "--motors", "serial:/dev/x,baud=fast"],
+        &["baud"],
+    );
+    refused(
+        &[
+            "sim",
+            "--ns",
+            &ns,
+            "--emulate",
+            "/tmp/x",
+            "--fault",
+            "lidar-melt@1",
+        ],
+        &["unknown fault"],
+    );
+    refused(
+        &["sim", "--ns", &ns, "--fault", "lidar-close@1"],
+        &["--emulate"],
+    );
+    refused(&["goal", "--ns", &ns, "inf", "1"], &["not finite"]);
+    refused(&["goal", "--ns", &ns, "1"], &["<Y>"]);
+    refused(&["goal", "--ns", &ns, "1", "2", "--clear"], &["--clear"]);
 }
 
 /// Every duration, interval and speed flag is read by one bounded parser: absurd, negative

@@ -389,26 +389,40 @@ impl<P: Read + Write + Dtr> Lidar<P> {
 
     /// `GET_INFO`.
     pub fn info(&mut self) -> Result<DeviceInfo, LidarError> {
-        let r = Request::GetInfo;
-        let p = self.single(r, answer::INFO, reply_len::INFO)?;
-        DeviceInfo::parse(&p[..reply_len::INFO as usize])
-            .map_err(|source| LidarError::Protocol { request: r, source })
+        self.query(
+            Request::GetInfo,
+            answer::INFO,
+            reply_len::INFO,
+            DeviceInfo::parse,
+        )
     }
 
     /// `GET_HEALTH`.
     pub fn health(&mut self) -> Result<Health, LidarError> {
-        let r = Request::GetHealth;
-        let p = self.single(r, answer::HEALTH, reply_len::HEALTH)?;
-        Health::parse(&p[..reply_len::HEALTH as usize])
-            .map_err(|source| LidarError::Protocol { request: r, source })
+        self.query(
+            Request::GetHealth,
+            answer::HEALTH,
+            reply_len::HEALTH,
+            Health::parse,
+        )
     }
 
     /// `GET_SAMPLERATE`.
     pub fn sample_rate(&mut self) -> Result<SampleRate, LidarError> {
-        let r = Request::GetSampleRate;
-        let p = self.single(r, answer::SAMPLERATE, reply_len::SAMPLERATE)?;
-        SampleRate::parse(&p[..reply_len::SAMPLERATE as usize])
-            .map_err(|source| LidarError::Protocol { request: r, source })
+        let (r, len) = (Request::GetSampleRate, reply_len::SAMPLERATE);
+        self.query(r, answer::SAMPLERATE, len, SampleRate::parse)
+    }
+
+    /// A request with a single reply of type `answer` and `len` bytes, parsed by `parse`.
+    fn query<T>(
+        &mut self,
+        r: Request,
+        answer: u8,
+        len: u32,
+        parse: fn(&[u8]) -> Result<T, ProtocolError>,
+    ) -> Result<T, LidarError> {
+        let p = self.single(r, answer, len)?;
+        parse(&p[..len as usize]).map_err(|source| LidarError::Protocol { request: r, source })
     }
 
     /// `GET_ACC_BOARD_FLAG`: whether the motor is driven by `SET_MOTOR_PWM`.

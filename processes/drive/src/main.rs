@@ -51,6 +51,14 @@ struct Args {
     /// How long a motor-controller reply may take.
     #[arg(long, default_value = "0.05", value_parser = seconds)]
     reply_timeout: Duration,
+    /// With serial motors: encoder readings per second (the PID rate, 30, or faster; a
+    /// scan waits for the first reading after its stamp, so faster readings answer sooner).
+    #[arg(long, default_value_t = 30.0, value_parser = encoder_rate)]
+    encoder_rate: f64,
+}
+
+fn encoder_rate(s: &str) -> Result<f64, String> {
+    floe_runtime::number_in(s, PID_RATE_HZ, 500.0, "readings per second")
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
@@ -91,7 +99,8 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             odom: &odom,
             cmds: &cmds,
         };
-        return run_serial(&node, ports, drive, motors, shutdown, stats);
+        let read_period = Duration::from_secs_f64(1.0 / args.encoder_rate);
+        return run_serial(&node, ports, drive, (motors, read_period), shutdown, stats);
     }
     let mode = args.common.wait_mode();
     let waitset = node.waitset()?;
@@ -132,6 +141,13 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     Ok(())
 }
 
+/// The deadline one `period` after `deadline`; after a stall, one period from `now` (no
+/// burst of catch-up frames).
+fn advance(deadline: Instant, period: Duration, now: Instant) -> Instant {
+    let next = deadline + period;
+    if next < now { now + period } else { next }
+}
+
 /// The ports the serial drive uses.
 struct SerialPorts<'a> {
     actions: &'a Subscriber<Action>,
@@ -155,7 +171,7 @@ fn run_serial(
     node: &FloeNode,
     ports: SerialPorts<'_>,
     mut drive: DriveNode,
-    mut motors: SerialMotors,
+    (mut motors, read_period): (SerialMotors, Duration),
     shutdown: &Shutdown,
     stats: &mut LoopStats,
 ) -> anyhow::Result<()> {
@@ -171,7 +187,7 @@ fn run_serial(
     let period = Duration::from_secs_f64(1.0 / PID_RATE_HZ);
     let epoch = Instant::now();
     let clock_s = |t: Instant| t.duration_since(epoch).as_secs_f64();
-    let mut next_frame = epoch;
+    let (mut next_frame, mut next_read) = (epoch, epoch);
     let mut latency = Latency::new();
     let mut implausible = 0u64;
     let mut last_error = String::new();
@@ -192,6 +208,7 @@ fn run_serial(
     while !shutdown.requested() {
         let now = Instant::now();
         let wait = next_frame
+            .min(next_read)
             .saturating_duration_since(now)
             .max(MIN_TIMED_WAIT);
         stats.wakeup();
@@ -227,35 +244,37 @@ fn run_serial(
                 Err(e) => report(&e, &mut last_error),
             }
         }
+        if now >= next_read {
+            next_read = advance(next_read, read_period, now);
+            let t0 = monotonic_ns();
+            match motors.read_encoders(now) {
+                Ok(Some(c)) => {
+                    // The reading's time: halfway through the request's round trip.
+                    let stamp = t0 + monotonic_ns().saturating_sub(t0) / 2;
+                    let counts = EncoderTicks {
+                        left: c.left,
+                        right: c.right,
+                    };
+                    let mut pose = Pose2D::default();
+                    if !drive.on_encoders(counts, stamp, &mut pose) {
+                        implausible += 1;
+                    }
+                    odom.publish(&pose)?;
+                }
+                Ok(None) => {}
+                Err(e) => report(&e, &mut last_error),
+            }
+        }
         if now < next_frame {
             continue;
         }
-        // The next frame one period on; after a stall, one period from now (no burst).
-        next_frame += period;
-        if next_frame < now {
-            next_frame = now + period;
-        }
+        next_frame = advance(next_frame, period, now);
         stats.on_tick(
             odom.sent() + cmds.sent(),
             actions.missed() + estops.missed(),
         );
-        let t0 = monotonic_ns();
-        match motors.frame(now) {
-            Ok(Some(c)) => {
-                // The reading's time: halfway through the request's round trip.
-                let stamp = t0 + monotonic_ns().saturating_sub(t0) / 2;
-                let counts = EncoderTicks {
-                    left: c.left,
-                    right: c.right,
-                };
-                let mut pose = Pose2D::default();
-                if !drive.on_encoders(counts, stamp, &mut pose) {
-                    implausible += 1;
-                }
-                odom.publish(&pose)?;
-            }
-            Ok(None) => {}
-            Err(e) => report(&e, &mut last_error),
+        if let Err(e) = motors.pid_frame(now) {
+            report(&e, &mut last_error);
         }
         if let Some(c) = drive.on_clock(clock_s(now)) {
             cmds.publish(&c)?;

@@ -134,9 +134,10 @@ impl DriveNode {
         self.last_reading_ns = Some(stamp_ns);
         let plausible = self.last_counts.is_none_or(|prev| {
             let robot = self.drive.robot();
-            // rad per tick * ticks = wheel rotation; allow twice the top speed plus a tick
+            // rad per tick * ticks = wheel rotation; allow twice the top speed, and 20 ticks
+            // for readings whose stamps came closer than the counts were taken
             let per_tick = std::f64::consts::TAU / robot.ticks_per_rev as f64;
-            let most = 2.0 * robot.max_wheel_speed as f64 * dt / per_tick + 2.0;
+            let most = 2.0 * robot.max_wheel_speed as f64 * dt / per_tick + 20.0;
             (counts.left - prev.left).unsigned_abs() as f64 <= most
                 && (counts.right - prev.right).unsigned_abs() as f64 <= most
         });

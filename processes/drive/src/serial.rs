@@ -1,10 +1,10 @@
 //! The drive's serial motors: a ROSArduinoBridge motor controller (`--motors
 //! serial:/dev/ttyACM0[,baud=57600]`) instead of the simulator's wheels.
 //!
-//! [`MotorsArg`] is the flag's value. [`SerialMotors`] owns the link: every PID frame
-//! (30 Hz) the drive reads the encoders (`e`) and sends the wheel target (`m L R`, ticks
-//! per frame, the fraction carried from frame to frame by a [`TickDither`] so the mean
-//! speed is what was asked); a new command goes out at once. Whatever goes wrong on the
+//! [`MotorsArg`] is the flag's value. [`SerialMotors`] owns the link: the drive reads the
+//! encoders (`e`) at the PID rate (30 Hz) or faster, and every PID frame sends the wheel
+//! target (`m L R`, ticks per frame, the fraction carried from frame to frame by a
+//! [`TickDither`] so the mean speed is what was asked); a new command goes out at once. Whatever goes wrong on the
 //! line (no reply in time, a garbled reply, the port gone) counts as an error, the
 //! motors are commanded to zero if the line still takes it, and the link is dropped and
 //! opened again after a back-off: the drive keeps running, its watchdog and e-stop still
@@ -175,23 +175,31 @@ impl SerialMotors {
         }
     }
 
-    /// The start of a PID frame: reads the encoders and, unless a command went out in the
-    /// last frame, sends the target again (the dither's next frame; it also feeds the
-    /// firmware's 2 s auto-stop).
-    pub fn frame(&mut self, now: Instant) -> Result<Option<EncoderCounts>, LinkError> {
+    /// Reads the encoders (`e`); `Ok(None)` while the link is down.
+    pub fn read_encoders(&mut self, now: Instant) -> Result<Option<EncoderCounts>, LinkError> {
         let Some(c) = self.controller.as_mut() else {
             return Ok(None);
         };
+        match c.read_encoders() {
+            Ok(counts) => {
+                self.stats.encoder_reads += 1;
+                Ok(Some(counts))
+            }
+            Err(e) => Err(self.failed(now, e)),
+        }
+    }
+
+    /// The start of a PID frame: unless a command went out in the last frame, sends the
+    /// target again (the dither's next frame; it also feeds the firmware's 2 s auto-stop).
+    pub fn pid_frame(&mut self, now: Instant) -> Result<(), LinkError> {
+        if self.controller.is_none() {
+            return Ok(());
+        }
         self.stats.frames += 1;
-        let counts = match c.read_encoders() {
-            Ok(counts) => counts,
-            Err(e) => return Err(self.failed(now, e)),
-        };
-        self.stats.encoder_reads += 1;
         if !std::mem::take(&mut self.sent_this_frame) {
             self.send(now)?;
         }
-        Ok(Some(counts))
+        Ok(())
     }
 
     /// A new wheel command: sent at once.
@@ -285,6 +293,7 @@ mod tests {
         assert!(m.connect(t0 + Duration::from_millis(300)).is_err());
         assert_eq!(m.stats().failed_connects, 2);
         assert!(matches!(m.command(WheelSpeeds::ZERO, t0), Ok(false)));
-        assert!(matches!(m.frame(t0), Ok(None)));
+        assert!(matches!(m.read_encoders(t0), Ok(None)));
+        assert!(m.pid_frame(t0).is_ok());
     }
 }

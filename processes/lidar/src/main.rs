@@ -143,6 +143,9 @@ impl Driver<'_> {
             );
         }
         let result = self.scan(&mut lidar, shutdown, stats, backoff);
+        // Steady-state figures cover scanning only: stopping the device, and whatever
+        // failed, are not ticks (counting starts again after the next warm-up).
+        stats.stop(self.publisher.sent());
         // Stop the scan and the motor whatever happened (best effort if the port is gone).
         let stopped = lidar.stop().and_then(|()| lidar.stop_motor());
         self.counters = add(self.counters, lidar.counters());

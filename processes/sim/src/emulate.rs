@@ -31,6 +31,7 @@
 //! ```
 
 use std::io::{self, ErrorKind, Read, Write};
+use std::os::fd::{AsRawFd, RawFd};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::time::{Duration, Instant};
@@ -55,9 +56,9 @@ const NOT_MEASURED: LatencySummary = LatencySummary {
 /// The PID rate of the emulated controller, frames per second; the world's tick.
 pub const FRAME_HZ: f64 = 30.0;
 
-/// The emulator's loop waits for the motor controller's next command at most this long,
-/// then serves the LIDAR's stream (due samples at 2,000/s: two per millisecond).
-const MOTOR_WAIT: Duration = Duration::from_millis(1);
+/// The emulator's loop waits for the host's next bytes at most this long, then serves the
+/// LIDAR's stream (due samples at 2,000/s: two per millisecond).
+const SERVE_WAIT: Duration = Duration::from_millis(1);
 
 /// What a fault does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -147,12 +148,11 @@ struct Pty {
 }
 
 impl Pty {
-    /// A new pty whose host end `DIR/name` links to (replacing an old link atomically);
-    /// reads from it wait at most `wait`.
-    fn create(dir: &Path, name: &str, wait: Duration) -> Result<Self, EmulateError> {
+    /// A new pty whose host end `DIR/name` links to (replacing an old link atomically).
+    fn create(dir: &Path, name: &str) -> Result<Self, EmulateError> {
         let mut pair = pty_pair()?;
         pair.master
-            .set_timeout(wait)
+            .set_timeout(Duration::ZERO)
             .map_err(|e| EmulateError::Device {
                 device: "pty",
                 source: e.into(),
@@ -170,8 +170,12 @@ impl Pty {
         Ok(Self { pair, link })
     }
 
-    /// Reads what the host sent, if anything (waits at most the pty's read timeout).
+    /// Reads what the host sent, if anything (never waits: [`wait_for_hosts`] does).
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        // Asked first: a read that finds nothing costs an allocated timeout error.
+        if self.pair.master.bytes_to_read().unwrap_or(0) == 0 {
+            return Ok(0);
+        }
         match self.pair.master.read(buf) {
             Ok(n) => Ok(n),
             Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => Ok(0),
@@ -179,6 +183,33 @@ impl Pty {
             Err(e) if e.raw_os_error() == Some(5) => Ok(0),
             Err(e) => Err(e),
         }
+    }
+}
+
+/// Waits until one of the pty masters `fds` (a negative one is skipped) has bytes from its
+/// host, or `timeout` passed: the emulator's pace between the LIDAR's samples.
+fn wait_for_hosts(fds: [RawFd; 2], timeout: Duration) -> io::Result<()> {
+    use rustix::event::{PollFd, PollFlags, Timespec, poll};
+    use std::os::fd::BorrowedFd;
+    // SAFETY: the descriptors belong to the emulator's `TTYPort`s, which are open for the
+    // whole call (owned by the emulator while `serve` runs); the borrows end with this
+    // function. A negative descriptor is never borrowed.
+    let borrow = |fd: RawFd| unsafe { BorrowedFd::borrow_raw(fd) };
+    let mut polled = [
+        PollFd::from_borrowed_fd(borrow(fds[0]), PollFlags::IN),
+        PollFd::from_borrowed_fd(
+            borrow(if fds[1] >= 0 { fds[1] } else { fds[0] }),
+            PollFlags::IN,
+        ),
+    ];
+    let n = if fds[1] >= 0 { 2 } else { 1 };
+    let timeout = Timespec {
+        tv_sec: 0,
+        tv_nsec: i64::from(timeout.subsec_nanos()),
+    };
+    match poll(&mut polled[..n], Some(&timeout)) {
+        Ok(_) | Err(rustix::io::Errno::INTR) => Ok(()),
+        Err(e) => Err(e.into()),
     }
 }
 
@@ -250,9 +281,9 @@ impl Emulator {
         let now = Instant::now();
         Ok(Self {
             lidar: EmulatedLidar::new(EmulatedConfig::default()),
-            lidar_pty: Some(Pty::create(dir, "rplidar", Duration::ZERO)?),
+            lidar_pty: Some(Pty::create(dir, "rplidar")?),
             motors: EmulatedController::new(params),
-            motor_pty: Pty::create(dir, "motors", MOTOR_WAIT)?,
+            motor_pty: Pty::create(dir, "motors")?,
             applied: vec![false; faults.len()],
             faults,
             core,
@@ -272,10 +303,20 @@ impl Emulator {
         &self.core
     }
 
-    /// Serves both devices once (waiting at most a millisecond for the motor controller's
-    /// next command) and, when a PID
+    /// Serves both devices once (waiting at most a millisecond for the host's next bytes)
+    /// and, when a PID
     /// frame is due, steps the world: returns the outcome after the frame, if one ran.
     pub fn serve(&mut self) -> Result<Option<Outcome>, EmulateError> {
+        let fds = [
+            self.motor_pty.pair.master.as_raw_fd(),
+            self.lidar_pty
+                .as_ref()
+                .map_or(-1, |p| p.pair.master.as_raw_fd()),
+        ];
+        wait_for_hosts(fds, SERVE_WAIT).map_err(|source| EmulateError::Device {
+            device: "pty",
+            source,
+        })?;
         let now = Instant::now();
         let t = now.duration_since(self.epoch).as_secs_f64();
         self.apply_faults(t)?;
@@ -361,7 +402,7 @@ impl Emulator {
         // A closed LIDAR comes back, a new device on a new pty, when its fault ends.
         if self.lidar_pty.is_none() && !self.fault_active(FaultKind::LidarClose, t) {
             self.lidar = EmulatedLidar::new(EmulatedConfig::default());
-            self.lidar_pty = Some(Pty::create(&self.dir, "rplidar", Duration::ZERO)?);
+            self.lidar_pty = Some(Pty::create(&self.dir, "rplidar")?);
             eprintln!("floe-sim: emulated LIDAR back at {t:.1} s");
         }
         Ok(())

@@ -43,6 +43,7 @@ pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
         ("slam", "the SLAM-lite process"),
         ("policy", "the policy process"),
         ("drive", "the motor drive process"),
+        ("lidar", "the RPLIDAR driver process"),
         ("goal", "give a running stack its next goal, or clear it"),
         (
             "estop",
