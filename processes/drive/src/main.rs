@@ -7,12 +7,13 @@
 //! the three inputs, hands each sample to the node and publishes what it answers.
 //!
 //! With `--motors serial:PATH` the wheels are a ROSArduinoBridge motor controller
-//! ([`floe_drive::serial`]): the drive reads its encoders every PID frame (30 Hz) on the
-//! host clock, publishes odometry stamped at each reading, sends every command at once,
-//! and its watchdog runs on the host clock. It waits on iceoryx2 events (actions, e-stops)
-//! with the time to the next frame as the timeout. At exit it prints one JSON line: the
-//! link's counters and the latency from a scan to the motor command it caused, written on
-//! the serial line.
+//! ([`floe_drive::serial`]): the drive reads its encoders at `--encoder-rate` (30 Hz, the
+//! PID rate, or faster) on the host clock, publishes odometry stamped at each reading,
+//! sends every command at once and the target again every PID frame; its watchdog runs on
+//! the host clock and sends `m 0 0` as soon as it trips. It waits on iceoryx2 events
+//! (actions, e-stops) with the time to the next reading or frame as the timeout. At exit
+//! it prints one JSON line: the link's counters and the latency from a scan to the motor
+//! command it caused, written on the serial line.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -276,7 +277,10 @@ fn run_serial(
         if let Err(e) = motors.pid_frame(now) {
             report(&e, &mut last_error);
         }
-        if let Some(c) = drive.on_clock(clock_s(now)) {
+        if let Some(mut c) = drive.on_clock(clock_s(now)) {
+            // A real base stops at once (`m 0 0`) when its commands stop coming: the
+            // firmware's PID brakes it; the simulator's ramp is for simulated wheels.
+            (c.left_rad_s, c.right_rad_s) = (0.0, 0.0);
             cmds.publish(&c)?;
             if let Err(e) = motors.command(wheels(&c), now) {
                 report(&e, &mut last_error);

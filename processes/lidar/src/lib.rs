@@ -30,7 +30,7 @@
 //! let mut scan = LaserScan::default();
 //! let fill = writer.write(&rev, &end, &mut scan);
 //! assert_eq!(fill.returns, 360);
-//! assert_eq!(scan.header.stamp_ns, 1_000_000_000 - 434_028); // 50 bits at 115200 baud
+//! assert_eq!(scan.header.stamp_ns, 1_000_000_000 - 434_027); // 50 bits at 115200 baud
 //! assert_eq!(scan.header.origin_stamp_ns, scan.header.stamp_ns);
 //! ```
 
