@@ -257,8 +257,20 @@ fn bad_flags_and_names_are_refused() {
         &["unknown fault"],
     );
     refused(
-        &["sim", "--ns", &ns, "--fault", "lidar-close@1"],
+        &["sim", "--ns", &ns, "--fault", "lidar-close@1+2"],
         &["--emulate"],
+    );
+    refused(
+        &[
+            "sim",
+            "--ns",
+            &ns,
+            "--emulate",
+            "/tmp/x",
+            "--fault",
+            "motor-silent@1",
+        ],
+        &["needs a duration"],
     );
     refused(&["goal", "--ns", &ns, "inf", "1"], &["not finite"]);
     refused(&["goal", "--ns", &ns, "1"], &["<Y>"]);

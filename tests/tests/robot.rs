@@ -143,13 +143,18 @@ fn the_emulated_robot_reaches_the_goal_through_the_real_drivers() {
     );
     assert_eq!(lidar["fill"]["min_covered"].as_u64(), Some(360), "{lidar}");
     assert_eq!(lidar["bad_nodes"].as_u64(), Some(0), "{lidar}");
-    // the drive read the encoders at the PID rate and never lost the link
+    // the drive commanded at the PID rate, read the encoders at the launch file's 100 Hz,
+    // and never lost the link
     let drive = report(&out, "drive");
-    let frames = drive["link"]["frames"].as_f64().unwrap();
     let seconds = summary.sim_time_s;
+    let rate = |what: &str| drive["link"][what].as_f64().unwrap() / seconds;
     assert!(
-        (frames / seconds - 30.0).abs() < 3.0,
-        "{frames} frames in {seconds} s: {drive}"
+        (rate("frames") - 30.0).abs() < 3.0,
+        "{drive} in {seconds} s"
+    );
+    assert!(
+        (rate("encoder_reads") - 100.0).abs() < 10.0,
+        "{drive} in {seconds} s"
     );
     assert_eq!(drive["link"]["timeouts"].as_u64(), Some(0), "{drive}");
     assert_eq!(drive["link"]["garbled"].as_u64(), Some(0), "{drive}");
@@ -157,9 +162,10 @@ fn the_emulated_robot_reaches_the_goal_through_the_real_drivers() {
     let truth = truth.lock().unwrap();
     let last = truth.last().expect("ground truth was published");
     assert!((last.x - 4.0).hypot(last.y - 1.5) < 0.4, "{last:?}");
-    // nothing left behind: the device links are gone with the emulator
-    assert!(!dir.path().join("dev/rplidar").exists());
-    assert!(!dir.path().join("dev/motors").exists());
+    // nothing left behind: the device links are gone with the emulator (a link whose pty
+    // is gone would not `exists()`: ask for the link itself)
+    assert!(std::fs::symlink_metadata(dir.path().join("dev/rplidar")).is_err());
+    assert!(std::fs::symlink_metadata(dir.path().join("dev/motors")).is_err());
 }
 
 #[test]
@@ -197,6 +203,12 @@ fn device_faults_stop_the_wheels_and_the_drivers_recover() {
         ("LIDAR closed", 4.0, 6.0),
         ("controller silent", 17.0, 19.5),
     ] {
+        // moving when the fault came, so that standing still says something
+        let before = window(&truth, from - 1.0, from);
+        assert!(
+            before.iter().any(|s| s.v > 0.05),
+            "{what}: not moving before the fault"
+        );
         let still = window(&truth, from + 1.5, to);
         assert!(!still.is_empty(), "no ground truth in {from}..{to} s");
         let fastest = still.iter().map(|s| s.v.abs()).fold(0.0, f64::max);
@@ -293,5 +305,5 @@ fn floe_goal_redirects_the_robot_and_refuses_a_nan_goal() {
             .all(|(_, c)| *c == Some(0) || *c == Some(130)),
         "{stopped:?}"
     );
-    assert!(!dir.path().join("dev/rplidar").exists());
+    assert!(std::fs::symlink_metadata(dir.path().join("dev/rplidar")).is_err());
 }

@@ -113,6 +113,13 @@ impl Drive {
         self.odometry.update(&self.robot, ticks)
     }
 
+    /// The wheels were stopped outside the ramp (a real base's watchdog stop, a motor
+    /// controller that reconnected): the next command ramps up from rest.
+    pub fn stopped(&mut self) {
+        self.target = WheelSpeeds::ZERO;
+        self.sent = WheelSpeeds::ZERO;
+    }
+
     /// The encoder counters start again (a motor controller reconnected): the next counts
     /// are a new baseline, not motion.
     pub fn relatch_encoders(&mut self) {

@@ -13,7 +13,7 @@
 //! the host clock and sends `m 0 0` as soon as it trips. It waits on iceoryx2 events
 //! (actions, e-stops) with the time to the next reading or frame as the timeout. At exit
 //! it prints one JSON line: the link's counters and the latency from a scan to the motor
-//! command it caused, written on the serial line.
+//! command it caused, acknowledged by the controller (its `OK` read).
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -22,7 +22,7 @@ use clap::Parser;
 use floe_drive::serial::{LinkStats, MotorsArg, PID_RATE_HZ, SerialMotors};
 use floe_drive::{DriveConfig, DriveNode};
 use floe_runtime::latency::{Latency, LatencySummary};
-use floe_runtime::{ProcessArgs, Shutdown, positive_f64, say, seconds};
+use floe_runtime::{ProcessArgs, Shutdown, positive_f64, say};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{
     Action, EStop, FloeNode, Listener, MIN_TIMED_WAIT, Pose2D, Publisher, Subscriber, Topic,
@@ -49,8 +49,9 @@ struct Args {
     /// controller, 57600 baud by default).
     #[arg(long, default_value = "sim")]
     motors: MotorsArg,
-    /// How long a motor-controller reply may take.
-    #[arg(long, default_value = "0.05", value_parser = seconds)]
+    /// How long a motor-controller reply may take, seconds (at most 0.2: the loop waits
+    /// for it, e-stops included).
+    #[arg(long, default_value = "0.05", value_parser = reply_timeout)]
     reply_timeout: Duration,
     /// With serial motors: encoder readings per second (the PID rate, 30, or faster; a
     /// scan waits for the first reading after its stamp, so faster readings answer sooner).
@@ -59,7 +60,12 @@ struct Args {
 }
 
 fn encoder_rate(s: &str) -> Result<f64, String> {
-    floe_runtime::number_in(s, PID_RATE_HZ, 500.0, "readings per second")
+    // One `e` round trip is about 14 bytes, 2.5 ms at 57600 baud: 200 a second at most.
+    floe_runtime::number_in(s, PID_RATE_HZ, 200.0, "readings per second")
+}
+
+fn reply_timeout(s: &str) -> Result<Duration, String> {
+    floe_runtime::number_in(s, 0.001, 0.2, "seconds").map(Duration::from_secs_f64)
 }
 
 fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Result<()> {
@@ -274,24 +280,27 @@ fn run_serial(
             odom.sent() + cmds.sent(),
             actions.missed() + estops.missed(),
         );
-        if let Err(e) = motors.pid_frame(now) {
-            report(&e, &mut last_error);
-        }
+        // The watchdog first, so a frame in which it trips sends `m 0 0`, not the old target.
         if let Some(mut c) = drive.on_clock(clock_s(now)) {
             // A real base stops at once (`m 0 0`) when its commands stop coming: the
             // firmware's PID brakes it; the simulator's ramp is for simulated wheels.
             (c.left_rad_s, c.right_rad_s) = (0.0, 0.0);
+            drive.stopped();
             cmds.publish(&c)?;
             if let Err(e) = motors.command(wheels(&c), now) {
                 report(&e, &mut last_error);
             }
         }
+        if let Err(e) = motors.pid_frame(now) {
+            report(&e, &mut last_error);
+        }
     }
-    motors.stop();
+    // The loop's figures end here: the exit's `m 0 0` and its reply wait are not a tick.
     stats.finish(
         odom.sent() + cmds.sent(),
         actions.missed() + estops.missed(),
     );
+    motors.stop();
     let line = SerialReport {
         motors: "serial".into(),
         link: motors.stats(),

@@ -138,8 +138,9 @@ impl DriveNode {
             // for readings whose stamps came closer than the counts were taken
             let per_tick = std::f64::consts::TAU / robot.ticks_per_rev as f64;
             let most = 2.0 * robot.max_wheel_speed as f64 * dt / per_tick + 20.0;
-            (counts.left - prev.left).unsigned_abs() as f64 <= most
-                && (counts.right - prev.right).unsigned_abs() as f64 <= most
+            let moved = |a: i64, b: i64| a.checked_sub(b).map(i64::unsigned_abs);
+            moved(counts.left, prev.left).is_some_and(|d| d as f64 <= most)
+                && moved(counts.right, prev.right).is_some_and(|d| d as f64 <= most)
         });
         self.last_counts = Some(counts);
         if !plausible {
@@ -164,11 +165,18 @@ impl DriveNode {
         plausible
     }
 
-    /// The motor controller reconnected: its next counts are a new baseline.
+    /// The motor controller reconnected: its next counts are a new baseline, and its
+    /// wheels are at rest.
     pub fn relatch_encoders(&mut self) {
         self.last_counts = None;
         self.last_reading_ns = None;
         self.drive.relatch_encoders();
+        self.drive.stopped();
+    }
+
+    /// The wheels were stopped at once (`m 0 0`): the next command ramps up from rest.
+    pub fn stopped(&mut self) {
+        self.drive.stopped();
     }
 
     /// The host clock at `now_s` (seconds, any steady origin), for a drive whose clock no
@@ -408,6 +416,9 @@ mod tests {
         let t3 = t2 + 33_333_333;
         assert!(n.on_encoders(counts(900_040, 5120), t3, &mut odom));
         assert!((odom.x - 2.0 * ds).abs() < 1e-9, "{}", odom.x);
+        // counts at the ends of the i64 range: refused, no overflow
+        assert!(!n.on_encoders(counts(i64::MAX, i64::MIN), t3 + 500, &mut odom));
+        assert!(!n.on_encoders(counts(i64::MIN, i64::MAX), t3 + 600, &mut odom));
         // a reconnect: the next counts are a baseline again
         n.relatch_encoders();
         assert!(n.on_encoders(counts(0, 0), t3 + 1000, &mut odom));

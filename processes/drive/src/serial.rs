@@ -159,6 +159,7 @@ impl SerialMotors {
                 self.dither.reset();
                 self.target = WheelSpeeds::ZERO;
                 if let Err(e) = c.stop() {
+                    self.stats.failed_connects += 1;
                     self.fail(now);
                     return Err(e.into());
                 }
@@ -205,6 +206,10 @@ impl SerialMotors {
     /// A new wheel command: sent at once.
     pub fn command(&mut self, wheels: WheelSpeeds, now: Instant) -> Result<bool, LinkError> {
         self.target = wheels;
+        if wheels == WheelSpeeds::ZERO {
+            // Standing still carries no fraction into the next motion.
+            self.dither.reset();
+        }
         if self.controller.is_none() {
             return Ok(false);
         }
@@ -236,7 +241,11 @@ impl SerialMotors {
             MotorError::Garbled { .. } => self.stats.garbled += 1,
             MotorError::Io { .. } => self.stats.io_errors += 1,
         }
-        if let Some(mut c) = self.controller.take() {
+        // A controller that answered wrongly may still take `m 0 0`; one that timed out
+        // would only hold the loop (and the e-stop) for another reply timeout.
+        if let Some(mut c) = self.controller.take()
+            && !matches!(e, MotorError::Timeout { .. })
+        {
             let _ = c.stop();
         }
         self.fail(now);

@@ -77,6 +77,41 @@ impl ScanWriter {
     }
 }
 
+/// Fewest samples a revolution must have to become a scan (an A2 at 15 Hz in standard
+/// mode gives about 130).
+pub const MIN_REVOLUTION_SAMPLES: usize = 50;
+
+/// Widest gap between neighbouring samples a revolution may have, degrees.
+pub const MAX_REVOLUTION_GAP_DEG: f32 = 30.0;
+
+/// Whether a revolution looks like one turn of the device: enough samples, spread round
+/// the circle. A node has only two check bits, so garbage (a wrong baud rate) passes them
+/// now and then, start flags included: without this, two lucky nodes would make a scan
+/// whose 360 beams the fill rule stretches them over.
+pub fn plausible_revolution(rev: &Revolution) -> bool {
+    let samples = rev.samples();
+    if samples.len() < MIN_REVOLUTION_SAMPLES {
+        return false;
+    }
+    let mut angles = [0.0f32; floe_devices::rplidar::revolution::REVOLUTION_CAPACITY];
+    let n = samples.len().min(angles.len());
+    for (a, s) in angles.iter_mut().zip(samples) {
+        *a = if s.angle_deg.is_finite() {
+            s.angle_deg.rem_euclid(360.0)
+        } else {
+            f32::NAN
+        };
+    }
+    let angles = &mut angles[..n];
+    if angles.iter().any(|a| a.is_nan()) {
+        return false;
+    }
+    angles.sort_unstable_by(|a, b| a.total_cmp(b));
+    let wrap = angles[0] + 360.0 - angles[n - 1];
+    let widest = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f32::max);
+    widest <= MAX_REVOLUTION_GAP_DEG
+}
+
 /// What a started device said about itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Started {
@@ -186,6 +221,34 @@ impl FillStats {
 mod tests {
     use super::*;
     use floe_devices::rplidar::{EmulatedConfig, EmulatedLidar, Sample};
+
+    #[test]
+    fn only_whole_turns_are_revolutions() {
+        let rev = |n: usize, step: f32| {
+            let mut r = Revolution::new();
+            for k in 0..n {
+                r.push(Sample {
+                    angle_deg: k as f32 * step,
+                    distance_mm: 1000.0,
+                    quality: 40,
+                    start: k == 0,
+                });
+            }
+            r
+        };
+        assert!(plausible_revolution(&rev(200, 1.8)));
+        assert!(!plausible_revolution(&rev(2, 1.8)), "two lucky nodes");
+        assert!(!plausible_revolution(&rev(100, 1.8)), "half a turn");
+        assert!(plausible_revolution(&rev(60, 6.0)));
+        let mut nan = rev(200, 1.8);
+        nan.push(Sample {
+            angle_deg: f32::NAN,
+            distance_mm: 1.0,
+            quality: 1,
+            start: false,
+        });
+        assert!(!plausible_revolution(&nan));
+    }
 
     #[test]
     fn backoff_doubles_to_its_cap_and_resets() {

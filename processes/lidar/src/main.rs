@@ -101,6 +101,7 @@ struct Report {
     samples: u64,
     dropped_samples: u64,
     skipped_revolutions: u64,
+    rejected_revolutions: u64,
 }
 
 struct Driver<'a> {
@@ -114,6 +115,7 @@ struct Driver<'a> {
     counters: Counters,
     dropped: u64,
     skipped: u64,
+    rejected: u64,
     info_printed: bool,
 }
 
@@ -133,7 +135,15 @@ impl Driver<'_> {
             ..LidarConfig::default()
         };
         let mut lidar = Lidar::new(port, monotonic_ns, config);
-        let started = start_device(&mut lidar, self.mode)?;
+        let started = match start_device(&mut lidar, self.mode) {
+            Ok(s) => s,
+            Err(e) => {
+                // The motor may already spin: off, whatever else failed (best effort).
+                let _ = lidar.stop_motor();
+                self.counters = add(self.counters, lidar.counters());
+                return Err(e.into());
+            }
+        };
         if !self.info_printed {
             self.info_printed = true;
             let motor = if started.pwm_motor { "PWM" } else { "DTR" };
@@ -147,7 +157,8 @@ impl Driver<'_> {
         // failed, are not ticks (counting starts again after the next warm-up).
         stats.stop(self.publisher.sent());
         // Stop the scan and the motor whatever happened (best effort if the port is gone).
-        let stopped = lidar.stop().and_then(|()| lidar.stop_motor());
+        let (scan_stopped, motor_stopped) = (lidar.stop(), lidar.stop_motor());
+        let stopped = scan_stopped.and(motor_stopped);
         self.counters = add(self.counters, lidar.counters());
         match (result, stopped) {
             (Err(e), _) => Err(e),
@@ -165,6 +176,11 @@ impl Driver<'_> {
     ) -> anyhow::Result<()> {
         while !shutdown.requested() {
             let end = lidar.next_revolution(&mut self.revolution)?;
+            if !floe_lidar::plausible_revolution(&self.revolution) {
+                // Garbage that passed the node checks, or a device that stalls: no scan.
+                self.rejected += 1;
+                continue;
+            }
             stats.on_tick(self.publisher.sent(), 0);
             let (writer, revolution, fill) = (&self.writer, &self.revolution, &mut self.fill);
             self.publisher.publish_with(|scan| {
@@ -238,9 +254,11 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         counters: Counters::default(),
         dropped: 0,
         skipped: 0,
+        rejected: 0,
         info_printed: false,
     };
-    let mut backoff = Backoff::new(Duration::from_millis(250), args.max_backoff);
+    let first = Duration::from_millis(250).min(args.max_backoff);
+    let mut backoff = Backoff::new(first, args.max_backoff);
     let (mut attempts, mut failures) = (0u64, 0u64);
     let mut last_error = String::new();
     while !shutdown.requested() {
@@ -287,6 +305,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         samples: c.samples,
         dropped_samples: driver.dropped,
         skipped_revolutions: driver.skipped,
+        rejected_revolutions: driver.rejected,
     };
     say!("{}", serde_json::to_string(&report)?);
     Ok(())

@@ -62,12 +62,31 @@ fn lock_memory_if_asked(name: &str) -> Result<(), ExitCode> {
     if std::env::var_os("FLOE_MLOCKALL").is_none_or(|v| v != "1") {
         return Ok(());
     }
-    // SAFETY: mlockall(2) takes flags only and touches no memory of ours.
-    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
-        return Ok(());
-    }
-    let e = std::io::Error::last_os_error();
-    const HINT: &str = " (needs CAP_IPC_LOCK or an RLIMIT_MEMLOCK as large as the process)";
+    // A finite RLIMIT_MEMLOCK lets mlockall succeed while the process is small and then
+    // fails its later mappings (iceoryx2's shared memory) with ENOMEM: refuse it up front
+    // unless the limit is unlimited or the process is root (CAP_IPC_LOCK).
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit(2) writes one rlimit into the struct we own; geteuid(2) takes nothing.
+    let unlimited = unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut limit) } == 0
+        && limit.rlim_cur == libc::RLIM_INFINITY;
+    // SAFETY: as above.
+    let root = unsafe { libc::geteuid() } == 0;
+    let e = if !(unlimited || root) {
+        std::io::Error::other(format!(
+            "RLIMIT_MEMLOCK is {} KiB, not unlimited",
+            limit.rlim_cur / 1024
+        ))
+    } else {
+        // SAFETY: mlockall(2) takes flags only and touches no memory of ours.
+        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+            return Ok(());
+        }
+        std::io::Error::last_os_error()
+    };
+    const HINT: &str = " (needs root or an unlimited RLIMIT_MEMLOCK)";
     if std::env::var_os("FLOE_RT_REQUIRED").is_some_and(|v| v == "1") {
         eprintln!("{name}: error: mlockall refused: {e}{HINT} (rt_required = true)");
         return Err(ExitCode::FAILURE);

@@ -105,7 +105,15 @@ impl FromStr for Fault {
                     known.join(", ")
                 )
             })?;
-        let (start, duration) = when.split_once('+').unwrap_or((when, "0"));
+        let (start, duration) = match (kind, when.split_once('+')) {
+            (_, Some(pair)) => pair,
+            (FaultKind::LidarHealth, None) => (when, "0"),
+            (_, None) => {
+                return Err(format!(
+                    "{s:?}: {name} needs a duration: {name}@START+DURATION"
+                ));
+            }
+        };
         let secs = |v: &str| floe_runtime::number_in(v, 0.0, 86_400.0, "seconds");
         Ok(Self {
             kind,
@@ -413,6 +421,13 @@ impl Emulator {
         let (a, b) = self.links();
         let _ = std::fs::remove_file(a);
         let _ = std::fs::remove_file(b);
+    }
+}
+
+impl Drop for Emulator {
+    /// The device links go with the emulator, whatever ended it.
+    fn drop(&mut self) {
+        self.remove_links();
     }
 }
 

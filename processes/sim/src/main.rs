@@ -149,7 +149,7 @@ fn run_emulated(
             },
         })
     })();
-    emulator.remove_links();
+    // The device links go when `emulator` drops.
     result
 }
 

@@ -72,10 +72,15 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
     // step on whichever of the two completes a scan's pair, so they wake on both.
     let mode = args.common.wait_mode();
     let waiter = Waiter::new(node.listener_on(Topic::Odom)?, mode);
-    let wake_on = [
-        node.listener_on(Topic::Odom)?,
-        node.listener_on(Topic::Scan)?,
-    ];
+    // Two more listener ports only where they are used.
+    let wake_on = if args.async_sensors {
+        vec![
+            node.listener_on(Topic::Odom)?,
+            node.listener_on(Topic::Scan)?,
+        ]
+    } else {
+        Vec::new()
+    };
     let waitset = node.waitset()?;
     let _attached = match (args.async_sensors, mode) {
         (true, WaitMode::Event) => Some(waitset.attach_all(&wake_on)?),
@@ -113,13 +118,15 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
             while let Some(e) = episodes.receive()? {
                 slam.on_episode(&e);
             }
-            while let Some(s) = scans.receive()? {
-                if let Some(out) = slam.on_scan(&s) {
+            // Odometry first: a scan that came with the reading covering it steps at once
+            // instead of being replaced by the next scan of the same batch.
+            while let Some(odom) = odoms.receive()? {
+                if let Some(out) = slam.on_odometry(&odom) {
                     publish(&mut slam, out)?;
                 }
             }
-            while let Some(odom) = odoms.receive()? {
-                if let Some(out) = slam.on_odometry(&odom) {
+            while let Some(s) = scans.receive()? {
+                if let Some(out) = slam.on_scan(&s) {
                     publish(&mut slam, out)?;
                 }
             }
