@@ -167,35 +167,26 @@ impl Processes {
 
     /// Starts `name` with exactly `args` (no `--ns` added); stdout captured, stderr inherited.
     pub fn spawn_plain(&mut self, name: &str, args: &[&str]) -> u32 {
-        let mut child = Process::spawn(
-            name,
-            Command::new(bin(name))
-                .args(args)
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped())
-                .stderr(Stdio::inherit()),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
-        child.capture_stdout();
-        let pid = child.id();
-        self.children.push(child);
-        pid
+        let mut cmd = Command::new(bin(name));
+        cmd.args(args).stderr(Stdio::inherit());
+        self.spawn_command(name, &mut cmd)
     }
 
     /// Starts `name` with exactly `args`, its stderr and stdout captured together (for
     /// `floe launch`, which writes its children's lines to stderr).
     pub fn spawn_merged(&mut self, name: &str, args: &[&str]) -> u32 {
-        let mut child = Process::spawn(
-            name,
-            Command::new("sh")
-                .arg("-c")
-                .arg("exec \"$0\" \"$@\" 2>&1")
-                .arg(bin(name))
-                .args(args)
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped()),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let mut cmd = Command::new("sh");
+        cmd.arg("-c")
+            .arg("exec \"$0\" \"$@\" 2>&1")
+            .arg(bin(name))
+            .args(args);
+        self.spawn_command(name, &mut cmd)
+    }
+
+    /// Starts `cmd` as `name`, stdin closed and stdout captured, and keeps it to stop.
+    fn spawn_command(&mut self, name: &str, cmd: &mut Command) -> u32 {
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped());
+        let mut child = Process::spawn(name, cmd).unwrap_or_else(|e| panic!("{e}"));
         child.capture_stdout();
         let pid = child.id();
         self.children.push(child);

@@ -83,6 +83,21 @@ pub struct Counters {
     pub skipped_bytes: u64,
 }
 
+impl std::ops::AddAssign for Counters {
+    /// Adds another decoder's counts (a driver that made a new decoder per attempt).
+    fn add_assign(&mut self, o: Counters) {
+        self.descriptors += o.descriptors;
+        self.nodes += o.nodes;
+        self.capsules += o.capsules;
+        self.samples += o.samples;
+        self.bad_nodes += o.bad_nodes;
+        self.sync_failures += o.sync_failures;
+        self.checksum_failures += o.checksum_failures;
+        self.capsules_unpaired += o.capsules_unpaired;
+        self.skipped_bytes += o.skipped_bytes;
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {
     /// Hunting for a descriptor.

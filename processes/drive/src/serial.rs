@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 
 use floe_devices::motor::{Controller, EncoderCounts, MotorError, TickDither};
 use floe_devices::serial::{self, SerialError};
+use floe_runtime::Backoff;
 use serialport::TTYPort;
 use sim::robot::WheelSpeeds;
 
@@ -114,8 +115,7 @@ pub struct SerialMotors {
     /// A command went out in the current frame already (the dither steps once a frame).
     sent_this_frame: bool,
     retry_at: Instant,
-    backoff: Duration,
-    max_backoff: Duration,
+    backoff: Backoff,
     stats: LinkStats,
 }
 
@@ -131,8 +131,7 @@ impl SerialMotors {
             target: WheelSpeeds::ZERO,
             sent_this_frame: false,
             retry_at: Instant::now(),
-            backoff: Duration::from_millis(250),
-            max_backoff: Duration::from_secs(4),
+            backoff: Backoff::new(Duration::from_millis(250), Duration::from_secs(4)),
             stats: LinkStats::default(),
         }
     }
@@ -165,7 +164,7 @@ impl SerialMotors {
                 }
                 self.controller = Some(c);
                 self.stats.connects += 1;
-                self.backoff = Duration::from_millis(250);
+                self.backoff.succeeded();
                 Ok(true)
             }
             Err(e) => {
@@ -254,8 +253,7 @@ impl SerialMotors {
 
     fn fail(&mut self, now: Instant) {
         self.controller = None;
-        self.retry_at = now + self.backoff;
-        self.backoff = (self.backoff * 2).min(self.max_backoff);
+        self.retry_at = now + self.backoff.next_delay();
     }
 
     /// Commands zero and closes the link (at exit).

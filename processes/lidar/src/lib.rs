@@ -6,7 +6,8 @@
 //! info, motor, scan), then turns every complete revolution into a scan with
 //! [`ScanWriter::write`] and publishes it. Anything that goes wrong with the device (a
 //! health error, a port that vanishes, silence, garbage) ends the attempt with one line;
-//! the next attempt comes after a [`Backoff`] delay, and the process keeps running.
+//! the next attempt comes after a [`floe_runtime::Backoff`] delay, and the process keeps
+//! running.
 //!
 //! # Stamps
 //! The protocol carries no time. A scan's stamp is the host's monotonic clock just after the
@@ -33,8 +34,6 @@
 //! assert_eq!(scan.header.stamp_ns, 1_000_000_000 - 434_027); // 50 bits at 115200 baud
 //! assert_eq!(scan.header.origin_stamp_ns, scan.header.stamp_ns);
 //! ```
-
-use std::time::Duration;
 
 use floe_devices::rplidar::protocol::{CAPSULE_LEN, NODE_LEN};
 use floe_devices::rplidar::{
@@ -156,37 +155,6 @@ pub fn start_device<P: std::io::Read + std::io::Write + Dtr>(
     })
 }
 
-/// The delay between attempts: doubling from `first` up to `max`, back to `first` after a
-/// success.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Backoff {
-    first: Duration,
-    max: Duration,
-    next: Duration,
-}
-
-impl Backoff {
-    pub fn new(first: Duration, max: Duration) -> Self {
-        Self {
-            first,
-            max,
-            next: first,
-        }
-    }
-
-    /// The delay before the next attempt (and doubles the one after).
-    pub fn next_delay(&mut self) -> Duration {
-        let d = self.next;
-        self.next = (self.next * 2).min(self.max);
-        d
-    }
-
-    /// An attempt worked: the next failure waits `first` again.
-    pub fn succeeded(&mut self) {
-        self.next = self.first;
-    }
-}
-
 /// Beams filled per revolution: the fewest and the sum (for the mean).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct FillStats {
@@ -248,15 +216,6 @@ mod tests {
             start: false,
         });
         assert!(!plausible_revolution(&nan));
-    }
-
-    #[test]
-    fn backoff_doubles_to_its_cap_and_resets() {
-        let mut b = Backoff::new(Duration::from_millis(250), Duration::from_secs(2));
-        let ms: Vec<u128> = (0..6).map(|_| b.next_delay().as_millis()).collect();
-        assert_eq!(ms, [250, 500, 1000, 2000, 2000, 2000]);
-        b.succeeded();
-        assert_eq!(b.next_delay().as_millis(), 250);
     }
 
     #[test]

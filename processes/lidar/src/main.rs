@@ -17,9 +17,9 @@ use anyhow::Context;
 use clap::{Parser, ValueEnum};
 use floe_devices::rplidar::{BeamConfig, Counters, Lidar, LidarConfig, Revolution, ScanMode};
 use floe_devices::serial;
-use floe_lidar::{Backoff, FillStats, ScanWriter, start_device};
+use floe_lidar::{FillStats, ScanWriter, start_device};
 use floe_runtime::latency::{Latency, LatencySummary};
-use floe_runtime::{ProcessArgs, Shutdown, number_in, positive_f32, say, seconds};
+use floe_runtime::{Backoff, ProcessArgs, Shutdown, number_in, positive_f32, say, seconds};
 use shared_types::alloc_count::{CountingAlloc, LoopStats};
 use shared_types::{FloeNode, LaserScan, Publisher, monotonic_ns};
 use sim::scenario::Scenario;
@@ -140,7 +140,7 @@ impl Driver<'_> {
             Err(e) => {
                 // The motor may already spin: off, whatever else failed (best effort).
                 let _ = lidar.stop_motor();
-                self.counters = add(self.counters, lidar.counters());
+                self.counters += lidar.counters();
                 return Err(e.into());
             }
         };
@@ -159,7 +159,7 @@ impl Driver<'_> {
         // Stop the scan and the motor whatever happened (best effort if the port is gone).
         let (scan_stopped, motor_stopped) = (lidar.stop(), lidar.stop_motor());
         let stopped = scan_stopped.and(motor_stopped);
-        self.counters = add(self.counters, lidar.counters());
+        self.counters += lidar.counters();
         match (result, stopped) {
             (Err(e), _) => Err(e),
             (Ok(()), Err(e)) => Err(e).context("stopping the lidar"),
@@ -194,20 +194,6 @@ impl Driver<'_> {
             backoff.succeeded();
         }
         Ok(())
-    }
-}
-
-fn add(a: Counters, b: Counters) -> Counters {
-    Counters {
-        descriptors: a.descriptors + b.descriptors,
-        nodes: a.nodes + b.nodes,
-        capsules: a.capsules + b.capsules,
-        samples: a.samples + b.samples,
-        bad_nodes: a.bad_nodes + b.bad_nodes,
-        sync_failures: a.sync_failures + b.sync_failures,
-        checksum_failures: a.checksum_failures + b.checksum_failures,
-        capsules_unpaired: a.capsules_unpaired + b.capsules_unpaired,
-        skipped_bytes: a.skipped_bytes + b.skipped_bytes,
     }
 }
 
@@ -257,8 +243,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         rejected: 0,
         info_printed: false,
     };
-    let first = Duration::from_millis(250).min(args.max_backoff);
-    let mut backoff = Backoff::new(first, args.max_backoff);
+    let mut backoff = Backoff::new(Duration::from_millis(250), args.max_backoff);
     let (mut attempts, mut failures) = (0u64, 0u64);
     let mut last_error = String::new();
     while !shutdown.requested() {

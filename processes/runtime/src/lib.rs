@@ -20,6 +20,7 @@
 //! ```
 
 mod args;
+mod backoff;
 mod clock;
 pub mod control;
 mod file_error;
@@ -35,6 +36,7 @@ pub use args::{
     milliseconds, number_in, positive_f32, positive_f64, seconds, seconds_f64, speed_factor,
     unit_interval_f32,
 };
+pub use backoff::Backoff;
 pub use clock::{ClockMode, UnknownClockMode};
 pub use file_error::{FileError, line_col};
 pub use main_fn::{process_main, tool_main};

@@ -186,12 +186,16 @@ impl Pty {
         }
         match self.pair.master.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => Ok(0),
-            // The host end closed: nothing to read until it opens again.
-            Err(e) if e.raw_os_error() == Some(5) => Ok(0),
+            Err(e) if no_host(&e) => Ok(0),
             Err(e) => Err(e),
         }
     }
+}
+
+/// Whether a pty master's error only says that no host takes part right now: nothing to
+/// read or no room to write (timed out), or the host end closed (EIO) until it opens again.
+fn no_host(e: &io::Error) -> bool {
+    matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) || e.raw_os_error() == Some(5)
 }
 
 /// Waits until one of the pty masters `fds` (a negative one is skipped) has bytes from its
@@ -242,8 +246,7 @@ impl Write for DeviceOut<'_> {
             }
             match self.port.write_all(out) {
                 Ok(()) => {}
-                Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {}
-                Err(e) if e.raw_os_error() == Some(5) => {}
+                Err(e) if no_host(&e) => {}
                 Err(e) => return Err(e),
             }
         }
