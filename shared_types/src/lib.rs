@@ -51,6 +51,7 @@ pub mod episode;
 pub mod grid;
 pub mod header;
 pub mod pairing;
+pub mod people;
 pub mod policy;
 pub mod port;
 pub mod pose;
@@ -64,6 +65,7 @@ pub use drive::{EStop, TICKS_PER_REV, WheelCommand, WheelTicks};
 pub use episode::{EpisodeState, EpisodeStatus, UnknownEpisodeState};
 pub use grid::{GRID_CELLS, GRID_H, GRID_W, LOG_ODDS_UNKNOWN, OccupancyGrid};
 pub use header::{Header, monotonic_ns};
+pub use people::{MAX_PEOPLE, People, Person};
 pub use policy::{ACTIONS, Action, TrajectoryOccupancy};
 pub use port::{
     Claim, ClaimError, CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode,

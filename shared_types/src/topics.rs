@@ -26,6 +26,7 @@ use crate::drive::{EStop, WheelCommand, WheelTicks};
 use crate::episode::EpisodeStatus;
 use crate::grid::OccupancyGrid;
 use crate::header::Header;
+use crate::people::People;
 use crate::policy::{Action, TrajectoryOccupancy};
 use crate::pose::{Goal, Pose2D};
 use crate::qos::Qos;
@@ -294,6 +295,9 @@ topic_table! {
     /// [`Pose2D`], the simulator's true pose, from `floe-sim`.
     GroundTruth = "ground_truth": Pose2D, qos(4, 0, 2, 2), control_input: false,
         why: "evaluator, viz";
+    /// [`People`], the simulator's walking people (ground truth), from `floe-sim`.
+    People = "people": People, qos(4, 0, 2, 2), control_input: false,
+        why: "viz, the live view; ground truth, simulator only";
     /// [`EpisodeStatus`], from `floe-sim`.
     Episode = "episode": EpisodeStatus, qos(8, 1, 2, 2), control_input: false,
         why: "supervisor, evaluator; terminal states must not be overwritten by a slow reader, late joiners see the current episode";
@@ -491,6 +495,7 @@ topic_sample!(
     Some(Topic::TrajectoryOccupancy)
 );
 topic_sample!(Goal, "floe::Goal::v1", Some(Topic::Goal));
+topic_sample!(People, "floe::People::v1", Some(Topic::People));
 topic_sample!(Action, "floe::Action::v1", Some(Topic::Action));
 topic_sample!(
     WheelCommand,
@@ -508,7 +513,7 @@ mod tests {
         for t in Topic::all() {
             assert_eq!(t.name().parse::<Topic>(), Ok(*t));
         }
-        assert_eq!(Topic::all().len(), 12);
+        assert_eq!(Topic::all().len(), 13);
         let control: Vec<Topic> = Topic::all()
             .iter()
             .copied()

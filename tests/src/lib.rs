@@ -37,8 +37,9 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const PACKAGES: [&str; 8] = [
+const PACKAGES: [&str; 9] = [
     "floe-lidar",
+    "floe-view",
     "floe-sim",
     "floe-drive",
     "floe-slam",

@@ -275,6 +275,25 @@ fn bad_flags_and_names_are_refused() {
     refused(&["goal", "--ns", &ns, "inf", "1"], &["not finite"]);
     refused(&["goal", "--ns", &ns, "1"], &["<Y>"]);
     refused(&["goal", "--ns", &ns, "1", "2", "--clear"], &["--clear"]);
+    // the live view
+    refused(&["view", "--ns", &ns, "--bind", "localhost"], &["--bind"]);
+    refused(&["view", "--ns", &ns, "--grid-hz", "0"], &["--grid-hz"]);
+    refused(
+        &["view", "--ns", &ns, "--max-goal-hz", "nan"],
+        &["--max-goal-hz"],
+    );
+    refused(&["view", "--ns", &ns, "scna"], &["scna"]);
+    refused(
+        &["view", "--ns", &ns, "--scenario", "/no/such/room.toml"],
+        &["/no/such/room.toml"],
+    );
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = busy.local_addr().unwrap().to_string();
+    refused(
+        &["view", "--ns", &ns, "--bind", &addr, "--duration", "5"],
+        &["cannot serve on", &addr],
+    );
+    refused(&["up", "--view", "8765", "--headless"], &["--view"]);
 }
 
 /// Every duration, interval and speed flag is read by one bounded parser: absurd, negative

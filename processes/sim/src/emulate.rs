@@ -40,7 +40,9 @@ use floe_devices::motor::{EmulatedController, EmulatedParams, pwm_to_wheel_speed
 use floe_devices::rplidar::{EmulatedConfig, EmulatedLidar, Health};
 use floe_devices::serial::{PtyPair, SerialError, pty_pair};
 use serialport::SerialPort;
-use shared_types::{EpisodeStatus, FloeNode, Goal, Header, Pose2D, Publisher, Topic, monotonic_ns};
+use shared_types::{
+    EpisodeStatus, FloeNode, Goal, Header, People, Pose2D, Publisher, Topic, monotonic_ns,
+};
 use sim::episode::Outcome;
 use sim::robot::WheelSpeeds;
 
@@ -438,6 +440,7 @@ impl Drop for Emulator {
 pub struct EmulatorPorts {
     truth: Publisher<Pose2D>,
     episode: Publisher<EpisodeStatus>,
+    people: Publisher<People>,
     goal: Option<Publisher<Goal>>,
 }
 
@@ -447,6 +450,7 @@ impl EmulatorPorts {
         Ok(Self {
             truth: node.publisher_on::<Pose2D>(Topic::GroundTruth)?,
             episode: node.publisher::<EpisodeStatus>()?,
+            people: node.publisher::<People>()?,
             goal: if goal {
                 Some(node.publisher::<Goal>()?)
             } else {
@@ -477,6 +481,10 @@ impl EmulatorPorts {
             core.fill_status(s, &NOT_MEASURED);
             s.header = header;
         })?;
+        self.people.publish_with(|p| {
+            core.fill_people(p);
+            p.header = header;
+        })?;
         // Keep connecting late subscribers of the goal (its history holds it for them).
         if let Some(g) = &self.goal {
             g.update_connections()?;
@@ -485,6 +493,9 @@ impl EmulatorPorts {
     }
 
     pub fn sent(&self) -> u64 {
-        self.truth.sent() + self.episode.sent() + self.goal.as_ref().map_or(0, |g| g.sent())
+        self.truth.sent()
+            + self.episode.sent()
+            + self.people.sent()
+            + self.goal.as_ref().map_or(0, |g| g.sent())
     }
 }

@@ -36,7 +36,9 @@ pub use ports::{InputError, SimInputs, SimPublishers};
 pub use summary::EpisodeSummary;
 
 pub use floe_runtime::latency::{Latency, LatencySummary};
-use shared_types::{EpisodeState, EpisodeStatus, Goal, Header, LaserScan, Pose2D, WheelTicks};
+use shared_types::{
+    EpisodeState, EpisodeStatus, Goal, Header, LaserScan, People, Person, Pose2D, WheelTicks,
+};
 use sim::episode::{EpisodeTracker, Outcome};
 use sim::lidar::{ANGLE_INCREMENT, ANGLE_MIN};
 use sim::robot::WheelSpeeds;
@@ -165,6 +167,24 @@ impl SimCore {
         out.theta = p.theta as f64;
         out.v = v as f64;
         out.omega = w as f64;
+    }
+
+    /// The walking people (ground truth), the first [`shared_types::MAX_PEOPLE`] of them.
+    pub fn fill_people(&self, out: &mut People) {
+        let people = self.world.people();
+        out.count = people.len().min(u32::MAX as usize) as u32;
+        out._pad = 0;
+        for (i, slot) in out.people.iter_mut().enumerate() {
+            *slot = people.get(i).map_or(Person::default(), |w| {
+                let p = w.position();
+                Person {
+                    x: p.x,
+                    y: p.y,
+                    radius: w.radius,
+                    speed: if w.stopped { 0.0 } else { w.speed },
+                }
+            });
+        }
     }
 
     pub fn fill_goal(&self, out: &mut Goal) {

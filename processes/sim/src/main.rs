@@ -1,6 +1,6 @@
 //! `floe-sim`: the simulated world as a process.
 //!
-//! Publishes `scan`, `wheel_ticks`, `ground_truth`, `episode` and `goal`; applies
+//! Publishes `scan`, `wheel_ticks`, `ground_truth`, `episode`, `goal` and `people`; applies
 //! `wheel_cmd`. Prints one JSON line per episode on stdout when it ends. Exit status: 0 if
 //! every episode reached the goal, 3 if one ended in a collision or timeout, 130 if
 //! interrupted, 1 on an error. The logic is [`floe_sim::SimNode`] (world, clock, the order

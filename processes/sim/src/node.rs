@@ -41,7 +41,7 @@
 
 use std::time::Instant;
 
-use shared_types::{EpisodeStatus, Goal, LaserScan, Pose2D, WheelCommand, WheelTicks};
+use shared_types::{EpisodeStatus, Goal, LaserScan, People, Pose2D, WheelCommand, WheelTicks};
 use sim::episode::Outcome;
 use sim::robot::WheelSpeeds;
 
@@ -57,6 +57,12 @@ pub trait TickSink {
     fn goal(&mut self, write: impl FnOnce(&mut Goal)) -> Result<(), Self::Error>;
     fn ground_truth(&mut self, write: impl FnOnce(&mut Pose2D)) -> Result<(), Self::Error>;
     fn wheel_ticks(&mut self, write: impl FnOnce(&mut WheelTicks)) -> Result<(), Self::Error>;
+    /// The walking people (ground truth, for viewers only): a sink no viewer reads leaves
+    /// it out.
+    fn people(&mut self, write: impl FnOnce(&mut People)) -> Result<(), Self::Error> {
+        let _ = write;
+        Ok(())
+    }
 }
 
 /// The simulator process's state: the world, its clock, the latency it reports.
@@ -139,6 +145,11 @@ impl SimNode {
         sink.wheel_ticks(|t| {
             t.header = caused;
             core.fill_ticks(t);
+        })?;
+        // last: nothing of the stack waits for it
+        sink.people(|p| {
+            p.header = caused;
+            core.fill_people(p);
         })
     }
 

@@ -15,7 +15,7 @@
 use std::time::Instant;
 
 use shared_types::{
-    EpisodeStatus, FloeNode, Goal, LaserScan, OpenError, Pose2D, Publisher, ReceiveError,
+    EpisodeStatus, FloeNode, Goal, LaserScan, OpenError, People, Pose2D, Publisher, ReceiveError,
     SendError, Subscriber, Topic, WaitError, WaitMode, Waiter, WheelCommand, WheelTicks,
     monotonic_ns,
 };
@@ -82,7 +82,7 @@ impl SimInputs {
     }
 }
 
-/// `scan`, `episode`, `goal`, `ground_truth` and `wheel_ticks`.
+/// `scan`, `episode`, `goal`, `ground_truth`, `wheel_ticks` and `people`.
 #[derive(Debug)]
 pub struct SimPublishers {
     scan: Publisher<LaserScan>,
@@ -90,10 +90,11 @@ pub struct SimPublishers {
     goal: Publisher<Goal>,
     truth: Publisher<Pose2D>,
     ticks: Publisher<WheelTicks>,
+    people: Publisher<People>,
 }
 
 impl SimPublishers {
-    /// Opens the five publishers on `node`.
+    /// Opens the six publishers on `node`.
     pub fn open(node: &FloeNode) -> Result<Self, OpenError> {
         Ok(Self {
             scan: node.publisher::<LaserScan>()?,
@@ -101,16 +102,18 @@ impl SimPublishers {
             goal: node.publisher::<Goal>()?,
             truth: node.publisher_on::<Pose2D>(Topic::GroundTruth)?,
             ticks: node.publisher::<WheelTicks>()?,
+            people: node.publisher::<People>()?,
         })
     }
 
-    /// Samples published so far, all five topics.
+    /// Samples published so far, all six topics.
     pub fn sent(&self) -> u64 {
         self.scan.sent()
             + self.ticks.sent()
             + self.truth.sent()
             + self.episode.sent()
             + self.goal.sent()
+            + self.people.sent()
     }
 }
 
@@ -130,5 +133,8 @@ impl TickSink for SimPublishers {
     }
     fn wheel_ticks(&mut self, w: impl FnOnce(&mut WheelTicks)) -> Result<(), SendError> {
         self.ticks.publish_with(w).map(drop)
+    }
+    fn people(&mut self, w: impl FnOnce(&mut People)) -> Result<(), SendError> {
+        self.people.publish_with(w).map(drop)
     }
 }

@@ -19,7 +19,7 @@ use std::any::Any;
 use serde::Deserialize;
 use shared_types::{
     ACTIONS, Action, EpisodeState, EpisodeStatus, GRID_CELLS, GRID_H, GRID_W, Goal, LaserScan,
-    OccupancyGrid, Pose2D, Topic, WheelCommand, WheelTicks,
+    OccupancyGrid, People, Pose2D, Topic, WheelCommand, WheelTicks,
 };
 
 /// Why a decoded sample is not published.
@@ -106,6 +106,21 @@ pub fn check_sample(topic: Topic, sample: &dyn Any) -> Result<(), Refused> {
             finite("x", p.x)?;
             finite("y", p.y)?;
             finite("theta", p.theta)
+        }
+        Topic::People => {
+            let p: &People = of(topic, sample)?;
+            for person in p.shown() {
+                finite("people.x", person.x.into())?;
+                finite("people.y", person.y.into())?;
+                finite("people.radius", person.radius.into())?;
+                within(
+                    "people.radius",
+                    person.radius.into(),
+                    person.radius >= 0.0,
+                    "[0, inf)",
+                )?;
+            }
+            Ok(())
         }
         Topic::Goal => {
             let g: &Goal = of(topic, sample)?;

@@ -194,7 +194,226 @@ pub struct FrameTransform {
     pub rotation: Quaternion,
 }
 
+/// `foxglove.Color`, components in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Color {
+    /// Red.
+    pub r: f64,
+    /// Green.
+    pub g: f64,
+    /// Blue.
+    pub b: f64,
+    /// Alpha.
+    pub a: f64,
+}
+
+impl Color {
+    /// The colour `(r, g, b, a)`.
+    pub const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Self {
+        Self { r, g, b, a }
+    }
+}
+
+/// Foxglove's `duration`: seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Duration {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nsec: u32,
+}
+
+/// `foxglove.CubePrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CubePrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Edge lengths.
+    pub size: Vector3,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.CylinderPrimitive` (a disc when flat).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CylinderPrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Bounding box: diameter in x and y, height in z.
+    pub size: Vector3,
+    /// Radius scale at the bottom.
+    pub bottom_scale: f64,
+    /// Radius scale at the top.
+    pub top_scale: f64,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.LinePrimitive` (floe draws line strips).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinePrimitive {
+    /// `foxglove.LinePrimitive.Type` (0 = LINE_STRIP).
+    #[serde(rename = "type")]
+    pub line_type: u32,
+    /// Origin of the points.
+    pub pose: Pose,
+    /// Width, metres (pixels when `scale_invariant`).
+    pub thickness: f64,
+    /// Width in pixels rather than metres.
+    pub scale_invariant: bool,
+    /// The points.
+    pub points: Vec<Vector3>,
+    /// One colour for the whole line.
+    pub color: Color,
+    /// Per-point colours (unused).
+    pub colors: [Color; 0],
+    /// Indices into `points` (unused: the points in order).
+    pub indices: [u32; 0],
+}
+
+/// `foxglove.TextPrimitive`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TextPrimitive {
+    /// Where the text is anchored.
+    pub pose: Pose,
+    /// Always face the camera.
+    pub billboard: bool,
+    /// Font size (pixels when `scale_invariant`).
+    pub font_size: f64,
+    /// Size in pixels rather than metres.
+    pub scale_invariant: bool,
+    /// Colour.
+    pub color: Color,
+    /// The text.
+    pub text: String,
+}
+
+/// `foxglove.KeyValuePair`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KeyValuePair {
+    /// Key.
+    pub key: String,
+    /// Value.
+    pub value: String,
+}
+
+/// `foxglove.SceneEntity`: the primitives floe draws (cubes, cylinders, lines, texts); the
+/// other primitive lists are empty.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneEntity {
+    /// When the entity is valid.
+    pub timestamp: Time,
+    /// The frame its primitives are in.
+    pub frame_id: &'static str,
+    /// Replaces an earlier entity of the same id.
+    pub id: String,
+    /// How long it stays shown (0: until replaced or deleted).
+    pub lifetime: Duration,
+    /// Follow the frame as it moves rather than stay where it was drawn.
+    pub frame_locked: bool,
+    /// Free-form metadata.
+    pub metadata: Vec<KeyValuePair>,
+    /// Arrows (unused).
+    pub arrows: [u8; 0],
+    /// Cubes.
+    pub cubes: Vec<CubePrimitive>,
+    /// Spheres (unused).
+    pub spheres: [u8; 0],
+    /// Cylinders.
+    pub cylinders: Vec<CylinderPrimitive>,
+    /// Lines.
+    pub lines: Vec<LinePrimitive>,
+    /// Triangles (unused).
+    pub triangles: [u8; 0],
+    /// Texts.
+    pub texts: Vec<TextPrimitive>,
+    /// Models (unused).
+    pub models: [u8; 0],
+}
+
+impl SceneEntity {
+    /// An entity `id` in `frame_id` at `timestamp` with no primitives yet.
+    pub fn new(timestamp: Time, frame_id: &'static str, id: &str) -> Self {
+        Self {
+            timestamp,
+            frame_id,
+            id: id.to_owned(),
+            lifetime: Duration { sec: 0, nsec: 0 },
+            frame_locked: true,
+            metadata: Vec::new(),
+            arrows: [],
+            cubes: Vec::new(),
+            spheres: [],
+            cylinders: Vec::new(),
+            lines: Vec::new(),
+            triangles: [],
+            texts: Vec::new(),
+            models: [],
+        }
+    }
+}
+
+/// `foxglove.SceneEntityDeletion`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneEntityDeletion {
+    /// Entities older than this are deleted.
+    pub timestamp: Time,
+    /// `foxglove.SceneEntityDeletion.Type` (0 = MATCHING_ID).
+    #[serde(rename = "type")]
+    pub deletion_type: u32,
+    /// The entity to delete.
+    pub id: String,
+}
+
+/// `foxglove.SceneUpdate`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneUpdate {
+    /// Entities to delete.
+    pub deletions: Vec<SceneEntityDeletion>,
+    /// Entities to add or replace.
+    pub entities: Vec<SceneEntity>,
+}
+
 // ---------------------------------------------------------------- schemas
+
+fn color_schema() -> Value {
+    json!({"title": "foxglove.Color", "type": "object", "properties": {
+        "r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"},
+        "a": {"type": "number"}}})
+}
+
+fn scene_entity_schema() -> Value {
+    let list = |title: &str, props: Value| json!({"type": "array", "items": {"title": title, "type": "object", "properties": props}});
+    let point = vector3_schema();
+    json!({"title": "foxglove.SceneEntity", "type": "object", "properties": {
+        "timestamp": time_schema(),
+        "frame_id": {"type": "string"},
+        "id": {"type": "string"},
+        "lifetime": {"type": "object", "title": "duration", "properties": {
+            "sec": {"type": "integer"}, "nsec": {"type": "integer", "minimum": 0}}},
+        "frame_locked": {"type": "boolean"},
+        "metadata": list("foxglove.KeyValuePair", json!({"key": {"type": "string"}, "value": {"type": "string"}})),
+        "arrows": {"type": "array", "items": {"title": "foxglove.ArrowPrimitive", "type": "object"}},
+        "cubes": list("foxglove.CubePrimitive", json!({"pose": pose_schema(), "size": vector3_schema(), "color": color_schema()})),
+        "spheres": {"type": "array", "items": {"title": "foxglove.SpherePrimitive", "type": "object"}},
+        "cylinders": list("foxglove.CylinderPrimitive", json!({"pose": pose_schema(), "size": vector3_schema(),
+            "bottom_scale": {"type": "number"}, "top_scale": {"type": "number"}, "color": color_schema()})),
+        "lines": list("foxglove.LinePrimitive", json!({
+            "type": {"title": "foxglove.LinePrimitive.Type", "oneOf": [
+                {"title": "LINE_STRIP", "const": 0}, {"title": "LINE_LOOP", "const": 1},
+                {"title": "LINE_LIST", "const": 2}]},
+            "pose": pose_schema(), "thickness": {"type": "number"},
+            "scale_invariant": {"type": "boolean"},
+            "points": {"type": "array", "items": point}, "color": color_schema(),
+            "colors": {"type": "array", "items": color_schema()},
+            "indices": {"type": "array", "items": {"type": "integer", "minimum": 0}}})),
+        "triangles": {"type": "array", "items": {"title": "foxglove.TriangleListPrimitive", "type": "object"}},
+        "texts": list("foxglove.TextPrimitive", json!({"pose": pose_schema(), "billboard": {"type": "boolean"},
+            "font_size": {"type": "number"}, "scale_invariant": {"type": "boolean"},
+            "color": color_schema(), "text": {"type": "string"}})),
+        "models": {"type": "array", "items": {"title": "foxglove.ModelPrimitive", "type": "object"}},
+    }})
+}
 
 fn time_schema() -> Value {
     json!({"type": "object", "title": "time", "properties": {
@@ -222,7 +441,7 @@ fn pose_schema() -> Value {
 
 /// The JSON Schema of one of Foxglove's well-known message types that floe writes
 /// (`foxglove.LaserScan`, `foxglove.PoseInFrame`, `foxglove.Grid`,
-/// `foxglove.FrameTransform`), as Foxglove's schema repository defines them (the optional
+/// `foxglove.FrameTransform`, `foxglove.SceneUpdate`), as Foxglove's schema repository defines them (the optional
 /// `message_id` and `lineage` left out). Floe's own fields travel next to them; the schemas
 /// allow additional properties.
 pub fn json_schema(name: &str) -> Value {
@@ -294,6 +513,19 @@ pub fn json_schema(name: &str) -> Value {
                 "translation",
                 "rotation"
             ]),
+        ),
+        "foxglove.SceneUpdate" => (
+            "An update to the entities displayed in a 3D scene",
+            json!({
+                "deletions": {"type": "array", "items": {
+                    "title": "foxglove.SceneEntityDeletion", "type": "object", "properties": {
+                        "timestamp": time_schema(),
+                        "type": {"title": "foxglove.SceneEntityDeletion.Type", "oneOf": [
+                            {"title": "MATCHING_ID", "const": 0}, {"title": "ALL", "const": 1}]},
+                        "id": {"type": "string"}}}},
+                "entities": {"type": "array", "items": scene_entity_schema()},
+            }),
+            json!(["deletions", "entities"]),
         ),
         _ => return json!({}),
     };

@@ -13,23 +13,28 @@
 //!
 //! | topic | schema | Foxglove fields (frame) |
 //! |---|---|---|
-//! | `scan` | `foxglove.LaserScan` | `timestamp`, `frame_id` (`base_link`), `pose`, `start_angle`, `end_angle`, `ranges`, `intensities` |
-//! | `ground_truth`, `odom`, `pose_estimate`, `goal` | `foxglove.PoseInFrame` | `timestamp`, `frame_id` (`world`), `pose` (yaw as a quaternion) |
-//! | `grid` | `foxglove.Grid` | `timestamp`, `frame_id` (`world`), `pose` (the lower-left corner), `column_count`, `cell_size`, `row_stride`, `cell_stride`, `fields` (`log_odds`, `int8`), `data` (base64) |
+//! | `scan` | `foxglove.LaserScan` | `timestamp`, `frame_id` (`laser`), `pose`, `start_angle`, `end_angle`, `ranges`, `intensities` |
+//! | `ground_truth`, `pose_estimate`, `goal` | `foxglove.PoseInFrame` | `timestamp`, `frame_id` (`map`), `pose` (yaw as a quaternion) |
+//! | `odom` | `foxglove.PoseInFrame` | `timestamp`, `frame_id` (`odom`), `pose` |
+//! | `grid` | `foxglove.Grid` | `timestamp`, `frame_id` (`map`), `pose` (the lower-left corner), `column_count`, `cell_size`, `row_stride`, `cell_stride`, `fields` (`log_odds`, `int8`), `data` (base64) |
 //! | the others | the floe type name, e.g. `floe::WheelTicks::v1` | (plain JSON with the type's derived JSON Schema, see [`floe_topic::codec`]) |
 //!
-//! When `pose_estimate` is recorded, a derived channel `/tf` (`foxglove.FrameTransform`,
-//! `world` -> `base_link`) lets Foxglove's 3D panel place the scans on the grid; it carries
-//! no `floe_topic` and replay ignores it.
+//! Derived channels (no `floe_topic`; replay ignores them), from [`convert`]: `/tf`
+//! (`foxglove.FrameTransform`, the frames `map` -> `odom` -> `base_link` -> `laser`) when
+//! the odometry or the pose estimate is recorded, so that Foxglove's 3D panel places the
+//! scans on the grid; `/scene` (`foxglove.SceneUpdate`: robot, goal region, the candidate
+//! trajectories by Priority/Support) when the actions or the goal are recorded.
 //!
 //! On those channels floe's header is called `floe_header` (Foxglove takes any message with a
 //! top-level `header` for a ROS message). A scan's no-returns are `null` (JSON has no
 //! infinity), which Foxglove reads as 0: such beams are drawn at the sensor.
 //!
-//! Log times are the samples' `header.stamp_ns` (CLOCK_MONOTONIC, as in the stack), publish
-//! times when the recorder received them; the MCAP sequence is `header.seq` (low 32 bits).
-//! The `floe` metadata record holds the namespace and the wall-clock time of the monotonic
-//! clock's zero (`unix_time_at_monotonic_zero_ns`), to date a recording.
+//! Log times and Foxglove `timestamp`s are wall-clock: the samples' `header.stamp_ns`
+//! (CLOCK_MONOTONIC, as in the stack) plus the offset of the wall clock taken once when the
+//! recording starts ([`WallClock`]), so a recording lines up with other logs of the same day;
+//! the raw stamp stays in `floe_header`. Publish times are when the recorder received the
+//! message (wall-clock too); the MCAP sequence is `header.seq` (low 32 bits). The `floe`
+//! metadata record holds the namespace and that offset (`unix_time_at_monotonic_zero_ns`).
 //!
 //! [`RecordingWriter`] writes such files (`floe record`), [`read_recording`] reads them back
 //! (`floe replay`) without trusting any length in them (a damaged file is read up to the
@@ -70,7 +75,11 @@ use shared_types::{
 
 use floe_topic::codec::{self, Codec, CodecVisitor};
 
+pub use convert::WallClock;
+use convert::{Channel, derived_channels};
+
 pub mod check;
+pub mod convert;
 pub mod foxglove;
 pub mod live;
 mod read;
@@ -165,7 +174,7 @@ pub fn time_json(ns: u64) -> Value {
     to_value(&foxglove::Time::from_ns(ns))
 }
 
-fn to_value(v: &impl Serialize) -> Value {
+pub(crate) fn to_value(v: &impl Serialize) -> Value {
     // floe's messages are plain numbers, strings and arrays: serialisation cannot fail
     serde_json::to_value(v).unwrap_or(Value::Null)
 }
@@ -187,16 +196,34 @@ fn on_foxglove_channel(sample: &impl Codec, foxglove: &impl Serialize) -> Value 
     Value::Object(m)
 }
 
-/// The JSON message of one sample of `topic` (`sample` is the topic's sample type; `None` if
-/// it is not).
+/// The JSON message of one sample of `topic` with its stamps as Foxglove times on the
+/// monotonic clock (see [`message_json_at`]).
 pub fn message_json(topic: Topic, sample: &dyn Any) -> Option<Value> {
+    message_json_at(topic, sample, WallClock::MONOTONIC)
+}
+
+/// The header of `sample`, a sample of `topic` (`None` if it is not one).
+pub fn sample_header(topic: Topic, sample: &dyn Any) -> Option<Header> {
+    struct Head<'a>(&'a dyn Any);
+    impl CodecVisitor for Head<'_> {
+        type Output = Option<Header>;
+        fn visit<T: Codec>(self, _: Topic) -> Option<Header> {
+            self.0.downcast_ref::<T>().map(|s| *s.header())
+        }
+    }
+    codec::visit(topic, Head(sample))
+}
+
+/// The JSON message of one sample of `topic` (`sample` is the topic's sample type; `None` if
+/// it is not), its Foxglove times on `clock`.
+pub fn message_json_at(topic: Topic, sample: &dyn Any, clock: WallClock) -> Option<Value> {
     match topic {
         Topic::Scan => {
             let s = sample.downcast_ref::<LaserScan>()?;
             let end = s.angle_min + (SCAN_BEAMS - 1) as f32 * s.angle_increment;
             let scan = foxglove::LaserScan {
-                timestamp: foxglove::Time::from_ns(s.header.stamp_ns),
-                frame_id: "base_link",
+                timestamp: clock.time(s.header.stamp_ns),
+                frame_id: convert::LASER_FRAME,
                 pose: foxglove::Pose::planar(0.0, 0.0, 0.0),
                 start_angle: s.angle_min,
                 end_angle: end,
@@ -206,19 +233,26 @@ pub fn message_json(topic: Topic, sample: &dyn Any) -> Option<Value> {
         }
         Topic::GroundTruth | Topic::Odom | Topic::PoseEstimate => {
             let p = sample.downcast_ref::<Pose2D>()?;
+            let frame = if topic == Topic::Odom {
+                convert::ODOM_FRAME
+            } else {
+                convert::MAP_FRAME
+            };
             Some(on_foxglove_channel(
                 p,
-                &pose_in_world(&p.header, p.x, p.y, p.theta),
+                &pose_in_frame(clock, frame, &p.header, p.x, p.y, p.theta),
             ))
         }
         Topic::Goal => {
             let g = sample.downcast_ref::<Goal>()?;
             Some(on_foxglove_channel(
                 g,
-                &pose_in_world(&g.header, g.x, g.y, 0.0),
+                &pose_in_frame(clock, convert::MAP_FRAME, &g.header, g.x, g.y, 0.0),
             ))
         }
-        Topic::Grid => sample.downcast_ref::<OccupancyGrid>().map(grid_json),
+        Topic::Grid => sample
+            .downcast_ref::<OccupancyGrid>()
+            .map(|g| grid_json(g, clock)),
         _ => {
             struct Plain<'a>(&'a dyn Any);
             impl CodecVisitor for Plain<'_> {
@@ -232,10 +266,17 @@ pub fn message_json(topic: Topic, sample: &dyn Any) -> Option<Value> {
     }
 }
 
-fn pose_in_world(h: &Header, x: f64, y: f64, theta: f64) -> foxglove::PoseInFrame {
+fn pose_in_frame(
+    clock: WallClock,
+    frame_id: &'static str,
+    h: &Header,
+    x: f64,
+    y: f64,
+    theta: f64,
+) -> foxglove::PoseInFrame {
     foxglove::PoseInFrame {
-        timestamp: foxglove::Time::from_ns(h.stamp_ns),
-        frame_id: "world",
+        timestamp: clock.time(h.stamp_ns),
+        frame_id,
         pose: foxglove::Pose::planar(x, y, theta),
     }
 }
@@ -257,7 +298,7 @@ struct GridMessage<'a> {
     foxglove: foxglove::Grid,
 }
 
-fn grid_json(g: &OccupancyGrid) -> Value {
+fn grid_json(g: &OccupancyGrid, clock: WallClock) -> Value {
     let bytes: Vec<u8> = g.cells_in_use().iter().map(|c| *c as u8).collect();
     let res = f64::from(g.resolution_m);
     to_value(&GridMessage {
@@ -268,8 +309,8 @@ fn grid_json(g: &OccupancyGrid) -> Value {
         origin_x: g.origin_x,
         origin_y: g.origin_y,
         foxglove: foxglove::Grid {
-            timestamp: foxglove::Time::from_ns(g.header.stamp_ns),
-            frame_id: "world",
+            timestamp: clock.time(g.header.stamp_ns),
+            frame_id: convert::MAP_FRAME,
             pose: foxglove::Pose::planar(g.origin_x, g.origin_y, 0.0),
             column_count: g.width,
             cell_size: foxglove::Vector2 { x: res, y: res },
@@ -282,18 +323,6 @@ fn grid_json(g: &OccupancyGrid) -> Value {
             }],
             data: base64::engine::general_purpose::STANDARD.encode(&bytes),
         },
-    })
-}
-
-/// The `/tf` message for a pose estimate: `world` -> `base_link`.
-pub fn transform_json(p: &Pose2D) -> Value {
-    let pose = foxglove::Pose::planar(p.x, p.y, p.theta);
-    to_value(&foxglove::FrameTransform {
-        timestamp: foxglove::Time::from_ns(p.header.stamp_ns),
-        parent_frame_id: "world",
-        child_frame_id: "base_link",
-        translation: pose.position,
-        rotation: pose.orientation,
     })
 }
 
@@ -319,12 +348,11 @@ pub fn channel_topic(metadata: &BTreeMap<String, String>) -> Result<Option<Topic
 
 // ---------------------------------------------------------------- writing
 
-/// An MCAP file being recorded: lz4 chunks, one channel per topic (plus `/tf` when the pose
-/// estimate is recorded), the `floe` metadata record.
+/// An MCAP file being recorded: lz4 chunks, one channel per topic plus the derived channels
+/// ([`convert::derived_channels`]), the `floe` metadata record.
 pub struct RecordingWriter<W: Write + Seek> {
     writer: mcap::Writer<W>,
-    channels: BTreeMap<Topic, u16>,
-    tf: Option<u16>,
+    channels: BTreeMap<Channel, u16>,
 }
 
 impl<W: Write + Seek> RecordingWriter<W> {
@@ -377,32 +405,18 @@ impl<W: Write + Seek> RecordingWriter<W> {
             ]),
         })?;
         let mut channels = BTreeMap::new();
-        for &topic in topics {
-            let spec = channel_spec(topic, ns);
+        let all = topics.iter().map(|t| Channel::Topic(*t));
+        for channel in all.chain(derived_channels(topics)) {
+            let spec = channel.spec(ns);
             let sid = writer.add_schema(
                 &spec.schema_name,
                 SCHEMA_ENCODING,
                 spec.schema.to_string().as_bytes(),
             )?;
             let id = writer.add_channel(sid, &spec.mcap_topic, MESSAGE_ENCODING, &spec.metadata)?;
-            channels.insert(topic, id);
+            channels.insert(channel, id);
         }
-        let tf = if topics.contains(&Topic::PoseEstimate) {
-            let schema = foxglove_json_schema("foxglove.FrameTransform").to_string();
-            let sid = writer.add_schema(
-                "foxglove.FrameTransform",
-                SCHEMA_ENCODING,
-                schema.as_bytes(),
-            )?;
-            Some(writer.add_channel(sid, TF_TOPIC, MESSAGE_ENCODING, &BTreeMap::new())?)
-        } else {
-            None
-        };
-        Ok(Self {
-            writer,
-            channels,
-            tf,
-        })
+        Ok(Self { writer, channels })
     }
 
     /// Writes one message of `topic` (its JSON, [`message_json`]); a topic that is not
@@ -415,35 +429,28 @@ impl<W: Write + Seek> RecordingWriter<W> {
         publish_time: u64,
         data: &[u8],
     ) -> Result<(), mcap::McapError> {
-        let Some(&channel_id) = self.channels.get(&topic) else {
-            return Ok(());
-        };
-        self.write_to(channel_id, sequence, log_time, publish_time, data)
+        self.write_to(
+            Channel::Topic(topic),
+            sequence,
+            log_time,
+            publish_time,
+            data,
+        )
+        .map(|_| ())
     }
 
-    /// Writes one `/tf` message ([`transform_json`]); `false` if `/tf` is not recorded.
-    pub fn write_tf(
+    /// Writes one message on `channel`; `false` if the channel is not recorded.
+    pub fn write_to(
         &mut self,
+        channel: Channel,
         sequence: u32,
         log_time: u64,
         publish_time: u64,
         data: &[u8],
     ) -> Result<bool, mcap::McapError> {
-        let Some(channel_id) = self.tf else {
+        let Some(&channel_id) = self.channels.get(&channel) else {
             return Ok(false);
         };
-        self.write_to(channel_id, sequence, log_time, publish_time, data)?;
-        Ok(true)
-    }
-
-    fn write_to(
-        &mut self,
-        channel_id: u16,
-        sequence: u32,
-        log_time: u64,
-        publish_time: u64,
-        data: &[u8],
-    ) -> Result<(), mcap::McapError> {
         self.writer.write_to_known_channel(
             &MessageHeader {
                 channel_id,
@@ -452,12 +459,13 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 publish_time,
             },
             data,
-        )
+        )?;
+        Ok(true)
     }
 
-    /// Whether `/tf` is recorded.
-    pub fn has_tf(&self) -> bool {
-        self.tf.is_some()
+    /// Whether `channel` is recorded.
+    pub fn records(&self, channel: Channel) -> bool {
+        self.channels.contains_key(&channel)
     }
 
     /// Closes the current chunk and flushes the output: everything written so far survives a
@@ -496,7 +504,7 @@ mod tests {
         };
         let v = message_json(Topic::Scan, &scan as &dyn Any).unwrap();
         assert_eq!(v["ranges"].as_array().unwrap().len(), 360);
-        assert_eq!(v["frame_id"], "base_link");
+        assert_eq!(v["frame_id"], "laser");
         assert_eq!(v["start_angle"], -1.0);
         assert_eq!(v["intensities"], serde_json::json!([]));
         assert!(v.get("header").is_none() && v["floe_header"].is_object());
@@ -537,12 +545,9 @@ mod tests {
             ..Pose2D::default()
         };
         let v = message_json(Topic::Odom, &p as &dyn Any).unwrap();
-        assert_eq!(v["frame_id"], "world");
+        assert_eq!(v["frame_id"], "odom");
         assert_eq!(v["pose"]["position"]["x"], 1.0);
         assert!((v["pose"]["orientation"]["z"].as_f64().unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(v["timestamp"], serde_json::json!({"sec": 0, "nsec": 0}));
-        let tf = transform_json(&p);
-        assert_eq!(tf["child_frame_id"], "base_link");
-        assert_eq!(tf["translation"]["x"], 1.0);
     }
 }

@@ -34,7 +34,7 @@ pub fn is_stack_input(topic: Topic) -> bool {
         | Topic::TrajectoryOccupancy
         | Topic::Goal
         | Topic::Episode => true,
-        Topic::Grid => false,
+        Topic::Grid | Topic::People => false,
     }
 }
 

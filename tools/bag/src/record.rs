@@ -15,14 +15,15 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use clap::Parser;
 use floe_runtime::Shutdown;
 use serde_json::{Value, json};
-use shared_types::{Pose2D, ServicePath, Topic, monotonic_ns};
+use shared_types::{ServicePath, Topic, monotonic_ns};
 
-use floe_bag::{RecordingWriter, mcap_error_text, message_json};
+use floe_bag::convert::{self, Channel, Converter, SceneGeometry, WallClock};
+use floe_bag::{RecordingWriter, mcap_error_text};
 use floe_topic::tap::{self, Tap, TapError};
 
 #[derive(Parser, Debug)]
@@ -55,6 +56,10 @@ struct Args {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// The scenario whose robot and goal tolerance the `/scene` channel draws (a built-in
+    /// name, random:SEED or a TOML file; default: the paper's robot, 0.35 m).
+    #[arg(long)]
+    scenario: Option<String>,
     /// Run at normal priority. By default the recorder runs in the idle scheduling class, so
     /// it only uses CPU time the stack leaves (on a saturated machine it then loses samples,
     /// counted as missed, rather than slowing the stack).
@@ -82,17 +87,10 @@ impl Counts {
     }
 }
 
-struct Channel {
+struct Recorded {
     topic: Topic,
     tap: Box<dyn Tap>,
     counts: Counts,
-}
-
-/// Where a message of one poll round goes.
-#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Dest {
-    Topic(Topic),
-    Tf,
 }
 
 fn main() -> ExitCode {
@@ -131,6 +129,12 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         ));
     }
 
+    let geometry = match &args.scenario {
+        Some(name) => {
+            SceneGeometry::of(&sim::scenario::Scenario::load(name).map_err(|e| e.to_string())?)
+        }
+        None => SceneGeometry::default(),
+    };
     if !args.no_idle && !floe_topic::become_idle() {
         eprintln!("floe record: warning: cannot switch to the idle scheduling class");
     }
@@ -152,26 +156,24 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let file = File::create(&args.output)
         .map_err(|e| format!("cannot create {}: {e}", args.output.display()))?;
     let me = mcap_err(&args.output);
-    let unix_now = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64);
+    let clock = WallClock::now();
+    let mut converter = Converter::new(clock, geometry);
     let recorded: Vec<Topic> = taps.iter().map(|(t, _)| *t).collect();
     let mut writer = RecordingWriter::create(
         BufWriter::with_capacity(1 << 20, file),
         &ns,
         &recorded,
-        unix_now.saturating_sub(monotonic_ns()),
+        clock.offset_ns(),
     )
     .map_err(&me)?;
-    let mut channels: Vec<Channel> = taps
+    let mut channels: Vec<Recorded> = taps
         .into_iter()
-        .map(|(topic, tap)| Channel {
+        .map(|(topic, tap)| Recorded {
             topic,
             tap,
             counts: Counts::default(),
         })
         .collect();
-    let has_tf = writer.has_tf();
     eprintln!(
         "floe record: recording {} topics of namespace {ns} to {} (Ctrl-C to stop)",
         channels.len(),
@@ -183,28 +185,23 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
     let end = args.duration.map(|d| start + d);
     let poll = Duration::from_secs_f64(args.poll_ms * 1e-3);
     let mut last_flush = Instant::now();
-    let mut batch: Vec<(u64, Dest, u32, u64, Vec<u8>)> = Vec::new();
-    let mut tf = Counts::default();
+    let mut batch: Vec<(u64, Channel, u32, u64, Vec<u8>)> = Vec::new();
+    let mut derived: std::collections::BTreeMap<Channel, Counts> =
+        convert::derived_channels(&recorded)
+            .into_iter()
+            .map(|c| (c, Counts::default()))
+            .collect();
     let mut failure: Option<String> = None;
     loop {
         for c in channels.iter_mut() {
             let topic = c.topic;
             let r = c.tap.drain(&mut |s| {
-                let now = monotonic_ns();
-                let h = s.header();
+                let now = clock.wall_ns(monotonic_ns());
                 let Some(sample) = s.sample() else { return };
-                let Some(v) = message_json(topic, sample) else {
-                    return;
-                };
-                let bytes = serde_json::to_vec(&v).unwrap_or_default();
-                batch.push((h.stamp_ns, Dest::Topic(topic), h.seq as u32, now, bytes));
-                if let (true, Some(p)) = (has_tf, sample.downcast_ref::<Pose2D>())
-                    && topic == Topic::PoseEstimate
-                {
-                    let bytes =
-                        serde_json::to_vec(&floe_bag::transform_json(p)).unwrap_or_default();
-                    batch.push((h.stamp_ns, Dest::Tf, h.seq as u32, now, bytes));
-                }
+                converter.convert(topic, sample, &mut |m| {
+                    let bytes = convert::to_bytes(&m.json);
+                    batch.push((m.log_time, m.channel, m.sequence, now, bytes));
+                });
             });
             match r {
                 Ok(_) => {}
@@ -216,19 +213,21 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         }
         // one poll round in stamp order (each topic is in order already)
         batch.sort_by_key(|m| (m.0, m.1));
-        for (log_time, dest, sequence, publish_time, data) in batch.drain(..) {
-            let written = match dest {
-                Dest::Topic(topic) => writer
-                    .write(topic, sequence, log_time, publish_time, &data)
-                    .map(|()| {
-                        if let Some(c) = channels.iter_mut().find(|c| c.topic == topic) {
-                            c.counts.pending += 1;
-                        }
-                    }),
-                Dest::Tf => writer
-                    .write_tf(sequence, log_time, publish_time, &data)
-                    .map(|_| tf.pending += 1),
-            };
+        for (log_time, channel, sequence, publish_time, data) in batch.drain(..) {
+            let written = writer
+                .write_to(channel, sequence, log_time, publish_time, &data)
+                .map(|recorded| {
+                    let counts = match channel {
+                        Channel::Topic(topic) => channels
+                            .iter_mut()
+                            .find(|c| c.topic == topic)
+                            .map(|c| &mut c.counts),
+                        _ => derived.get_mut(&channel),
+                    };
+                    if let (true, Some(counts)) = (recorded, counts) {
+                        counts.pending += 1;
+                    }
+                });
             if let Err(e) = written {
                 failure = Some(me(e));
                 break;
@@ -246,7 +245,7 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             for c in channels.iter_mut() {
                 c.counts.flushed();
             }
-            tf.flushed();
+            derived.values_mut().for_each(Counts::flushed);
             last_flush = Instant::now();
         }
         if shutdown.requested() || end.is_some_and(|e| Instant::now() >= e) {
@@ -260,10 +259,11 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
         for c in channels.iter_mut() {
             c.counts.flushed();
         }
-        tf.flushed();
+        derived.values_mut().for_each(Counts::flushed);
     }
     // what was handed to the writer but never reached the file
-    let lost: u64 = channels.iter().map(|c| c.counts.pending).sum::<u64>() + tf.pending;
+    let lost: u64 = channels.iter().map(|c| c.counts.pending).sum::<u64>()
+        + derived.values().map(|c| c.pending).sum::<u64>();
     let summary = json!({
         "file": args.output.display().to_string(),
         "namespace": ns.as_str(),
@@ -273,7 +273,8 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             "missed": c.tap.missed(),
             "not_written": c.counts.pending,
         }))).collect::<serde_json::Map<String, Value>>(),
-        "derived_tf_messages": tf.written,
+        "derived_tf_messages": derived.get(&Channel::Tf).map_or(0, |c| c.written),
+        "derived_scene_messages": derived.get(&Channel::Scene).map_or(0, |c| c.written),
         "not_written": lost,
         "error": failure.clone().or_else(|| finished.clone().err()),
     });

@@ -105,13 +105,15 @@ impl Skip {
 
 /// A publisher of one topic that takes JSON messages.
 trait JsonPublisher {
-    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), Skip>;
+    /// Publishes the decoded message; `restamp(own, t)` maps each stamp `t` of it, `own`
+    /// being the sample's own `header.stamp_ns` as recorded.
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64, u64) -> u64) -> Result<(), Skip>;
 }
 
 struct Typed<T: Codec>(Publisher<T>, Topic);
 
 impl<T: Codec> JsonPublisher for Typed<T> {
-    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64) -> u64) -> Result<(), Skip> {
+    fn publish(&self, json: &[u8], restamp: &dyn Fn(u64, u64) -> u64) -> Result<(), Skip> {
         let topic = self.1;
         if topic == Topic::Grid {
             check_grid_message(json).map_err(Skip::Refused)?;
@@ -125,8 +127,9 @@ impl<T: Codec> JsonPublisher for Typed<T> {
         *s = T::from_json_slice(json).map_err(|e| Skip::Undecodable(e.to_string()))?;
         check_sample(topic, &*s as &dyn Any).map_err(Skip::Refused)?;
         let h = s.header_mut();
-        h.stamp_ns = restamp(h.stamp_ns);
-        h.origin_stamp_ns = restamp(h.origin_stamp_ns);
+        let own = h.stamp_ns;
+        h.stamp_ns = restamp(own, own);
+        h.origin_stamp_ns = restamp(own, h.origin_stamp_ns);
         s.send()
             .map(|_| ())
             .map_err(|e| Skip::NotSent(e.to_string()))
@@ -337,17 +340,18 @@ fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
             interrupted = true;
             break;
         }
-        // onto the replay's clock: the message's own slot, other stamps kept relative to it
+        // onto the replay's clock: the message's own slot, other stamps kept relative to the
+        // sample's own stamp (log times are wall-clock, stamps monotonic: never mixed)
         let base = start_ns.saturating_add(offset_ns);
-        let restamp_fn = |t: u64| -> u64 {
-            if t >= m.log_time {
-                base.saturating_add(((t - m.log_time) as f64 / speed) as u64)
+        let restamp_fn = |own: u64, t: u64| -> u64 {
+            if t >= own {
+                base.saturating_add(((t - own) as f64 / speed) as u64)
             } else {
-                base.saturating_sub(((m.log_time - t) as f64 / speed) as u64)
+                base.saturating_sub(((own - t) as f64 / speed) as u64)
             }
         };
-        let identity = |t: u64| t;
-        let restamp: &dyn Fn(u64) -> u64 = if args.restamp { &restamp_fn } else { &identity };
+        let identity = |_: u64, t: u64| t;
+        let restamp: &dyn Fn(u64, u64) -> u64 = if args.restamp { &restamp_fn } else { &identity };
         match publishers[&m.topic].publish(&m.data, restamp) {
             Ok(()) => *sent.entry(m.topic).or_default() += 1,
             Err(skip) => {

@@ -111,7 +111,7 @@ fn read_messages(path: &Path) -> BTreeMap<String, Vec<(u64, u32, Value)>> {
     out
 }
 
-const SCHEMAS: [(&str, &str); 13] = [
+const SCHEMAS: [(&str, &str); 15] = [
     ("/scan", "foxglove.LaserScan"),
     ("/grid", "foxglove.Grid"),
     ("/ground_truth", "foxglove.PoseInFrame"),
@@ -124,7 +124,9 @@ const SCHEMAS: [(&str, &str); 13] = [
     ("/action", "floe::Action::v1"),
     ("/wheel_cmd", "floe::WheelCommand::v1"),
     ("/estop", "floe::EStop::v1"),
+    ("/people", "floe::People::v1"),
     ("/tf", "foxglove.FrameTransform"),
+    ("/scene", "foxglove.SceneUpdate"),
 ];
 
 /// floe's header: `header`, or `floe_header` on Foxglove-schema channels.
@@ -132,7 +134,13 @@ fn header(v: &Value) -> &Value {
     v.get("header").unwrap_or(&v["floe_header"])
 }
 
+/// A message without what differs between two recordings of the same samples: the
+/// sequence number and the wall-clock `timestamp` (each recorder takes its own
+/// monotonic -> wall-clock offset; the floe stamp it derives from is compared).
 fn without_seq(mut v: Value) -> Value {
+    if let Some(o) = v.as_object_mut() {
+        o.remove("timestamp");
+    }
     let key = if v.get("header").is_some() {
         "header"
     } else {
@@ -217,6 +225,20 @@ fn record_read_back_and_replay() {
         );
     }
     let msgs = read_messages(&f1);
+    // log times are wall-clock: every stamp moved by the one offset of the recording
+    let offset = {
+        let (log_time, _, v) = &msgs["/scan"][0];
+        log_time - header(v)["stamp_ns"].as_u64().unwrap()
+    };
+    let unix_now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let offset_now = unix_now - shared_types::monotonic_ns();
+    assert!(
+        offset.abs_diff(offset_now) < 60_000_000_000,
+        "offset {offset} is the wall clock's ({offset_now})"
+    );
     for (topic, stats) in summary["topics"].as_object().unwrap() {
         let recorded = stats["messages"].as_u64().unwrap();
         let missed = stats["missed"].as_u64().unwrap();
@@ -240,7 +262,7 @@ fn record_read_back_and_replay() {
         for (log_time, seq, v) in got {
             assert_eq!(
                 *log_time,
-                header(v)["stamp_ns"].as_u64().unwrap(),
+                header(v)["stamp_ns"].as_u64().unwrap() + offset,
                 "{topic}"
             );
             assert_eq!(u64::from(*seq), header(v)["seq"].as_u64().unwrap());
@@ -248,19 +270,45 @@ fn record_read_back_and_replay() {
     }
     let scan = &msgs["/scan"][0].2;
     assert_eq!(scan["ranges"].as_array().unwrap().len(), 360);
-    assert_eq!(scan["frame_id"], "base_link");
+    assert_eq!(scan["frame_id"], "laser");
     assert!(
         scan.get("header").is_none(),
         "Foxglove would take it for a ROS scan"
     );
     assert_eq!(
         scan["timestamp"]["sec"],
-        header(scan)["stamp_ns"].as_u64().unwrap() / 1_000_000_000
+        (header(scan)["stamp_ns"].as_u64().unwrap() + offset) / 1_000_000_000
     );
     let grid = &msgs["/grid"][0].2;
     assert_eq!(grid["column_count"], 256);
     assert_eq!(grid["data"].as_str().unwrap().len(), 65536 / 3 * 4 + 4);
-    assert_eq!(msgs["/tf"].len(), msgs["/pose_estimate"].len());
+    // per odometry sample odom -> base_link -> laser, per estimate map -> odom (and
+    // odom -> base_link from the estimate while no odometry has come yet)
+    let tf_count = |parent: &str, child: &str| {
+        msgs["/tf"]
+            .iter()
+            .filter(|m| m.2["parent_frame_id"] == parent && m.2["child_frame_id"] == child)
+            .count()
+    };
+    let (odom, estimates) = (msgs["/odom"].len(), msgs["/pose_estimate"].len());
+    assert_eq!(tf_count("base_link", "laser"), odom);
+    assert_eq!(tf_count("map", "odom"), estimates);
+    let base = tf_count("odom", "base_link");
+    assert!(
+        (odom..=odom + estimates).contains(&base),
+        "{base} odom -> base_link"
+    );
+    assert_eq!(msgs["/tf"].len(), odom + estimates + base);
+    let goals = msgs.get("/goal").map_or(0, Vec::len);
+    let people = msgs.get("/people").map_or(0, Vec::len);
+    assert_eq!(msgs["/scene"].len(), msgs["/action"].len() + goals + people);
+    let scene = &msgs["/scene"]
+        .iter()
+        .rev()
+        .find(|m| m.2["entities"].as_array().unwrap().len() > 1)
+        .unwrap()
+        .2;
+    assert_eq!(scene["entities"][1]["lines"].as_array().unwrap().len(), 5);
 
     // replay into a fresh namespace, recorded again there: the same samples
     let fresh = unique_ns("fresh");

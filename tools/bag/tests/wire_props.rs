@@ -15,7 +15,8 @@ use floe_topic::codec::{self, Codec, CodecVisitor};
 use proptest::prelude::*;
 use shared_types::{
     ACTIONS, Action, EStop, EpisodeStatus, GRID_CELLS, Goal, Header, LaserScan, Namespace,
-    OccupancyGrid, Pose2D, SCAN_BEAMS, Topic, TrajectoryOccupancy, WheelCommand, WheelTicks,
+    OccupancyGrid, People, Person, Pose2D, SCAN_BEAMS, Topic, TrajectoryOccupancy, WheelCommand,
+    WheelTicks,
 };
 
 // ---------------------------------------------------------------- field-by-field bits
@@ -96,6 +97,8 @@ sample_bits! {
     Action { header, index, shield_mask, v, omega, q_values, _pad }
     WheelCommand { header, left_rad_s, right_rad_s, flags, _pad }
     EStop { header, engaged, _pad }
+    Person { x, y, radius, speed }
+    People { header, count, _pad, people }
 }
 
 fn fields(x: &impl Bits) -> Vec<(String, u64)> {
@@ -320,6 +323,24 @@ fn wheel_command() -> impl Strategy<Value = WheelCommand> {
     )
 }
 
+fn people() -> impl Strategy<Value = People> {
+    let person =
+        (f32_any(), f32_any(), f32_any(), f32_any()).prop_map(|(x, y, radius, speed)| Person {
+            x,
+            y,
+            radius,
+            speed,
+        });
+    (header(), any::<u32>(), prop::array::uniform16(person)).prop_map(|(header, count, people)| {
+        People {
+            header,
+            count,
+            _pad: 0,
+            people,
+        }
+    })
+}
+
 fn estop() -> impl Strategy<Value = EStop> {
     (header(), any::<u32>()).prop_map(|(header, engaged)| EStop {
         header,
@@ -343,6 +364,7 @@ struct Samples {
     action: Action,
     wheel_command: WheelCommand,
     estop: EStop,
+    people: People,
 }
 
 impl Samples {
@@ -360,6 +382,7 @@ impl Samples {
             Topic::Action => &self.action,
             Topic::WheelCommand => &self.wheel_command,
             Topic::EStop => &self.estop,
+            Topic::People => &self.people,
         }
     }
 }
@@ -409,7 +432,8 @@ fn assert_bits<T: Any>(what: &str, a: &T, b: &T) {
         Goal,
         Action,
         WheelCommand,
-        EStop
+        EStop,
+        People
     );
     panic!("{what}: no field list for this type");
 }
@@ -490,12 +514,13 @@ fn samples() -> impl Strategy<Value = Samples> {
             action(),
             wheel_command(),
             estop(),
+            people(),
         ),
     )
         .prop_map(
             |(
                 (scan, wheel_ticks, poses, episode, grid),
-                (trajectory_occupancy, goal, action, wheel_command, estop),
+                (trajectory_occupancy, goal, action, wheel_command, estop, people),
             )| Samples {
                 scan,
                 wheel_ticks,
@@ -507,6 +532,7 @@ fn samples() -> impl Strategy<Value = Samples> {
                 action,
                 wheel_command,
                 estop,
+                people,
             },
         )
 }

@@ -20,12 +20,16 @@ pub enum Section {
     Train,
     /// Everything above.
     All,
+    /// The live view's cost: `floe view` and one Foxglove client against the stack at
+    /// realtime x1, interleaved episodes with and without (about a minute; not part of
+    /// `all`, needs `floe-view` next to `floe-bench`).
+    View,
 }
 
 impl Section {
     /// Whether running `self` includes `part`.
     pub fn includes(self, part: Section) -> bool {
-        self == Section::All || self == part
+        self == part || (self == Section::All && part != Section::View)
     }
 }
 
@@ -161,6 +165,7 @@ mod tests {
             ("policy", Section::Policy),
             ("train", Section::Train),
             ("all", Section::All),
+            ("view", Section::View),
         ] {
             assert_eq!(parse(&[s]).unwrap().section, want);
         }
@@ -194,6 +199,8 @@ mod tests {
             assert!(s.includes(s));
         }
         assert!(!Section::Ipc.includes(Section::Sim));
+        // the view runs a minute at realtime x1: only when asked for
+        assert!(!Section::All.includes(Section::View) && Section::View.includes(Section::View));
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod pipeline;
 pub mod procs;
 pub mod report;
 pub mod stats;
+pub mod view;
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -39,6 +40,7 @@ fn section_name(s: Section) -> &'static str {
         Section::Policy => "policy",
         Section::Train => "train",
         Section::All => "all",
+        Section::View => "view",
     }
 }
 
@@ -69,7 +71,7 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
     let section = args.section;
     // Find the binaries before measuring anything, so a missing one fails at once.
     let dir = procs::bin_dir(args.bin_dir.as_deref())?;
-    let bins = if section.includes(Section::Pipeline) {
+    let bins = if section.includes(Section::Pipeline) || section.includes(Section::View) {
         Some(Bins::find(&dir)?)
     } else {
         None
@@ -95,6 +97,7 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         sim: None,
         policy: None,
         train: None,
+        view: None,
         memory: None,
         ipc_costs: None,
         others_cpu_pct: BTreeMap::new(),
@@ -157,7 +160,10 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         load("ipc", since, &mut report);
     }
 
-    if let Some(bins) = &bins {
+    if let Some(bins) = bins
+        .as_ref()
+        .filter(|_| section.includes(Section::Pipeline))
+    {
         let since = CpuSnapshot::now();
         let hop = |mode: Mode| -> Result<f64, String> {
             let same = |r: &&IpcRow| r.is(ipc::Transport::Floe, mode, ipc::Payload::Scan, false);
@@ -280,6 +286,22 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         );
         report.train = Some(t);
         load("train", since, &mut report);
+    }
+    if let (Some(bins), true) = (&bins, section.includes(Section::View)) {
+        check(stop)?;
+        let since = CpuSnapshot::now();
+        let view_bin = procs::find_bin(&dir, "floe-view")?;
+        let (pairs, episode_s) = if args.quick { (1, 10.0) } else { (3, 15.0) };
+        let v = view::measure(bins, &view_bin, pairs, episode_s, tmp.path(), stop)
+            .map_err(|e| format!("view: {e}"))?;
+        eprintln!(
+            "floe bench: view: CPU {:.1} % of a core; e2e p50 {} us with, {} us without",
+            v.view_cpu_pct_median,
+            fmt_us(v.e2e_p50_with_us),
+            fmt_us(v.e2e_p50_without_us)
+        );
+        report.view = Some(v);
+        load("view", since, &mut report);
     }
     report.duration_s = started.elapsed().as_secs_f64();
     report.targets = report::targets(&report);

@@ -67,6 +67,8 @@ pub struct Report {
     pub sim: Option<SimFigures>,
     pub policy: Option<PolicyFigures>,
     pub train: Option<TrainFigures>,
+    /// The live view's cost (`floe bench view`).
+    pub view: Option<crate::view::ViewFigures>,
     pub memory: Option<Vec<MemoryRow>>,
     /// What floe's ports pay beyond raw iceoryx2 per hop in poll mode (in one process).
     pub ipc_costs: Option<HopCosts>,
@@ -592,6 +594,61 @@ pub fn render(r: &Report) -> String {
         ];
         out.push_str(&table(&["", "1 core", "2 cores", "2 / 1"], &t, 1));
     }
+    if let Some(v) = &r.view {
+        let _ = writeln!(
+            out,
+            "\nLive view: floe view + one Foxglove client subscribed to every channel, realtime x1, {} x {:.0} s episodes with and without, interleaved",
+            v.pairs, v.episode_s
+        );
+        let t = vec![
+            vec![
+                "stack e2e p50 / p99, us (median of episodes)".into(),
+                format!(
+                    "{} / {}",
+                    fmt_us(v.e2e_p50_without_us),
+                    fmt_us(v.e2e_p99_without_us)
+                ),
+                format!(
+                    "{} / {}",
+                    fmt_us(v.e2e_p50_with_us),
+                    fmt_us(v.e2e_p99_with_us)
+                ),
+                fmt_ratio(ratio(v.e2e_p50_with_us, v.e2e_p50_without_us)),
+            ],
+            vec![
+                "floe-view CPU, % of one core (median)".into(),
+                "-".into(),
+                format!("{:.1}", v.view_cpu_pct_median),
+                "-".into(),
+            ],
+        ];
+        out.push_str(&table(&["", "without", "with", "with / without"], &t, 1));
+        let t = vec![
+            vec![
+                "scan: stamp -> handed to the server".into(),
+                fmt_us(v.scan_to_send_p50_us),
+                fmt_us(v.scan_to_send_p99_us),
+                "-".into(),
+            ],
+            vec![
+                "scan: stamp -> received by the client".into(),
+                fmt_us(v.scan_to_client.p50_us),
+                fmt_us(v.scan_to_client.p99_us),
+                v.scan_to_client.samples.to_string(),
+            ],
+            vec![
+                "grid (64 KiB, 2 Hz): stamp -> received by the client".into(),
+                fmt_us(v.grid_to_client.p50_us),
+                fmt_us(v.grid_to_client.p99_us),
+                v.grid_to_client.samples.to_string(),
+            ],
+        ];
+        out.push_str(&table(
+            &["message latency, us", "p50", "p99", "messages"],
+            &t,
+            1,
+        ));
+    }
     if !r.targets.is_empty() {
         let _ = writeln!(out, "\nTargets");
         let t: Vec<Vec<String>> = r
@@ -703,6 +760,7 @@ mod tests {
                 train_step_note: NO_TRAINER,
             }),
             train: None,
+            view: None,
             memory: Some(vec![MemoryRow {
                 process: "floe-sim".into(),
                 rss_kib: Some(4096),

@@ -25,6 +25,10 @@ pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
             "inspect live topics: list, info, echo, hz, delay, bw",
         ),
         ("record", "record topics to an MCAP file"),
+        (
+            "view",
+            "serve the running stack live to Foxglove (WebSocket), and take goals from it",
+        ),
         ("replay", "publish an MCAP recording again"),
         (
             "map",

@@ -39,6 +39,8 @@ pub struct UpOptions {
     pub seed: u64,
     pub ns: Option<String>,
     pub busy_poll: bool,
+    /// Start `floe view` with the stack, listening on this address (`--view`).
+    pub view: Option<std::net::SocketAddr>,
 }
 
 impl Default for UpOptions {
@@ -51,6 +53,7 @@ impl Default for UpOptions {
             seed: 0,
             ns: None,
             busy_poll: false,
+            view: None,
         }
     }
 }
@@ -80,6 +83,51 @@ pub fn launch_sets(o: &UpOptions, trajectory: &Path) -> Vec<(String, String)> {
         v.push(("ns".to_string(), ns));
     }
     v
+}
+
+/// The URL a Foxglove client opens for a view bound to `bind`.
+pub fn view_url(bind: std::net::SocketAddr) -> String {
+    let host = if bind.ip().is_unspecified() {
+        "localhost".to_string()
+    } else {
+        bind.ip().to_string()
+    };
+    format!("ws://{host}:{}", bind.port())
+}
+
+/// Adds `floe view` to `plan`: a process like any other of the launch file, not critical
+/// (the stack runs on if it fails), started after the others.
+pub fn add_view(
+    plan: &mut crate::launch_file::LaunchPlan,
+    bind: std::net::SocketAddr,
+    scenario: &str,
+) -> Result<(), UpError> {
+    let binary = crate::launch_file::resolve_binary("floe-view").ok_or(UpError::NoViewBinary)?;
+    let Some(template) = plan.processes.first().cloned() else {
+        return Ok(());
+    };
+    let after: Vec<usize> = (0..plan.processes.len()).collect();
+    plan.processes.push(crate::launch_file::ProcessSpec {
+        name: "view".into(),
+        binary,
+        args: vec![
+            "--ns".into(),
+            plan.namespace.clone(),
+            "--bind".into(),
+            bind.to_string(),
+            "--scenario".into(),
+            scenario.into(),
+        ],
+        restart: crate::launch_file::Restart::OnFailure,
+        max_restarts: 3,
+        critical: false,
+        after,
+        ready_topics: Vec::new(),
+        rt: Default::default(),
+        ..template
+    });
+    plan.start_order.push(plan.processes.len() - 1);
+    Ok(())
 }
 
 /// The summary `floe up` prints (`--json`: this object).
@@ -355,6 +403,9 @@ pub enum UpError {
     #[error("{0}")]
     Episode(#[from] SummaryError),
     /// The simulator ended without an episode line.
+    /// `--view` without a `floe-view` binary next to `floe-up` or on PATH.
+    #[error("--view: no floe-view binary next to floe-up or on PATH (cargo build -p floe-view)")]
+    NoViewBinary,
     #[error("the simulator reported no episode ({reason})")]
     NoEpisode {
         /// Why the stack stopped.
@@ -437,6 +488,14 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
     )
     .map_err(UpError::LaunchFile)?;
     let ns = Namespace::new(&plan.namespace)?;
+    let mut plan = plan;
+    if let Some(bind) = opts.view {
+        add_view(&mut plan, bind, &opts.scenario)?;
+        print_stderr(&format!(
+            "floe up: live view at {} (Foxglove: Open connection -> Foxglove WebSocket -> this URL)",
+            view_url(bind)
+        ))?;
+    }
     let tty = std::io::stderr().is_terminal();
     let status = (!display.headless).then(|| StatusLine::start(ns, tty));
     let sup = crate::supervisor::Options {

@@ -46,6 +46,9 @@ struct Args {
     /// Where to write the trajectory picture (default: floe-up-SCENARIO-SEED.png).
     #[arg(short, long)]
     output: Option<PathBuf>,
+    /// Also serve the stack live to Foxglove (`floe view`) on this address.
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "ADDR")]
+    view: Option<std::net::SocketAddr>,
 }
 
 fn main() -> ExitCode {
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
         seed: args.seed,
         ns: args.ns,
         busy_poll: args.busy_poll,
+        view: args.view,
     };
     let display = UpDisplay {
         headless: args.headless,
