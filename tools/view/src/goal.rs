@@ -5,7 +5,8 @@
 //! "Publish pose" and "Publish point" defaults, and `/goal`) and its encoding is JSON. The
 //! message may be any of the shapes those panels and the Publish panel send: a stamped
 //! pose (`pose.position`), a pose (`position`), a stamped point (`point`) or a point
-//! (`x`, `y`). [`GoalGate`] then checks it: finite, inside the map's bounds, at most
+//! (`x`, `y`), in the `map` frame (a message stamped with another frame is refused).
+//! [`GoalGate`] then checks it: finite, inside the map's bounds, at most
 //! `max_rate_hz` goals per second. Every refusal has a [`Refusal`] kind, which says why.
 //!
 //! ```
@@ -23,6 +24,9 @@
 //! ```
 
 use serde_json::Value;
+
+/// The frame goals are taken in (the frame of the grid and the pose estimate).
+pub const MAP_FRAME: &str = "map";
 
 /// The client topics a goal may come on.
 pub const GOAL_TOPICS: &[&str] = &[
@@ -44,6 +48,9 @@ pub enum Refusal {
     NotJson(String),
     /// The message is not a JSON object with a position in a known shape.
     NoPosition(String),
+    /// The goal is stamped in another frame than `map` (a 3D panel showing `odom` or
+    /// `base_link`).
+    WrongFrame(String),
     /// A coordinate is NaN or infinite.
     NotFinite,
     /// No map has arrived yet, so the goal's place cannot be checked.
@@ -69,6 +76,7 @@ impl Refusal {
             Self::NotAGoalTopic(_) => "not-a-goal-topic",
             Self::NotJson(_) => "not-json",
             Self::NoPosition(_) => "no-position",
+            Self::WrongFrame(_) => "wrong-frame",
             Self::NotFinite => "not-finite",
             Self::NoMapYet => "no-map-yet",
             Self::OutsideMap { .. } => "outside-map",
@@ -93,6 +101,10 @@ impl std::fmt::Display for Refusal {
             ),
             Self::NotJson(e) => write!(f, "encoding {e:?} is not json"),
             Self::NoPosition(why) => write!(f, "no goal position in the message: {why}"),
+            Self::WrongFrame(frame) => write!(
+                f,
+                "the goal is in frame {frame:?}; goals are taken in the map frame (set the 3D panel's display frame to map)"
+            ),
             Self::NotFinite => write!(f, "the goal is not finite (NaN or infinity)"),
             Self::NoMapYet => write!(f, "no map has arrived yet to check the goal against"),
             Self::OutsideMap { x, y, bounds } => write!(
@@ -169,6 +181,14 @@ pub fn parse_goal(topic: &str, encoding: &str, payload: &[u8]) -> Result<GoalCan
             return Err(Refusal::NoPosition(format!("not JSON: {e}")));
         }
     };
+    // Foxglove stamps what it publishes with the 3D panel's display frame
+    let frame = v
+        .pointer("/header/frame_id")
+        .or_else(|| v.get("frame_id"))
+        .and_then(Value::as_str);
+    if let Some(f) = frame.filter(|f| !f.is_empty() && *f != MAP_FRAME) {
+        return Err(Refusal::WrongFrame(f.to_owned()));
+    }
     let point = [
         v.pointer("/pose/position"),
         v.get("position"),
@@ -274,6 +294,17 @@ mod tests {
         assert_eq!(p(r#"{"x": NaN, "y": 0}"#), Err(Refusal::NotFinite));
         assert_eq!(p(r#"{"x": "NaN", "y": 0}"#), Err(Refusal::NotFinite));
         assert_eq!(p(r#"{"x": null, "y": 0}"#), Err(Refusal::NotFinite));
+        // a 3D panel showing the robot's frame publishes robot-relative poses
+        let in_base =
+            r#"{"header": {"frame_id": "base_link"}, "pose": {"position": {"x": 1, "y": 0}}}"#;
+        assert_eq!(p(in_base), Err(Refusal::WrongFrame("base_link".into())));
+        assert!(
+            p(in_base)
+                .unwrap_err()
+                .to_string()
+                .contains("display frame to map")
+        );
+        assert!(p(r#"{"header": {"frame_id": ""}, "point": {"x": 1, "y": 0}}"#).is_ok());
         assert!(matches!(
             p(r#"{"x": [1], "y": 0}"#),
             Err(Refusal::NoPosition(_))
