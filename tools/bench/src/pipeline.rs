@@ -227,11 +227,7 @@ pub fn lockstep(
             run.ends.len()
         )
     })?;
-    let e2e_us = run
-        .ends
-        .last()
-        .map(|e| E2e::of(&e.summary))
-        .ok_or("floe-sim printed no episode summary")?;
+    let e2e_us = last_e2e(&run.ends)?;
     let memory = run
         .stats
         .iter()
@@ -283,8 +279,12 @@ pub fn realtime(
         timeout,
         stop,
     )?;
-    run.ends
-        .last()
+    last_e2e(&run.ends)
+}
+
+/// The e2e latency of the last of `ends` (floe-sim's summary of its last episode).
+pub fn last_e2e(ends: &[EpisodeEnd]) -> Result<E2e, String> {
+    ends.last()
         .map(|e| E2e::of(&e.summary))
         .ok_or_else(|| "floe-sim printed no episode summary".into())
 }

@@ -29,11 +29,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use floe_foxglove_client::{Event, FoxgloveClient};
-use floe_launch::stack::{EpisodesRun, Node, Stack, Stderr};
+use floe_launch::stack::{Node, Stack, Stderr};
 use floe_runtime::{ClockMode, Shutdown};
 use serde::Serialize;
 
-use crate::pipeline::{Bins, E2e, POLICY, SCENARIO};
+use crate::pipeline::{Bins, E2e, POLICY, SCENARIO, last_e2e};
 use crate::procs;
 use crate::stats::{self, Quantiles, median};
 
@@ -85,14 +85,6 @@ fn process_cpu_s(pid: u32) -> Option<f64> {
     let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
     let hz = if hz > 0 { hz as f64 } else { 100.0 };
     Some(cpu_ticks(&text)? as f64 / hz)
-}
-
-/// The e2e latency of a run's last episode.
-fn last_e2e(run: &EpisodesRun) -> Result<E2e, String> {
-    run.episodes
-        .last()
-        .map(|e| E2e::of(&e.summary))
-        .ok_or_else(|| "floe-sim printed no episode summary".into())
 }
 
 /// A port nothing listens on now.
@@ -236,7 +228,7 @@ fn episode_with_view(
     }
     let run = run.map_err(|e| e.to_string())?;
     let client = client?;
-    let e2e = last_e2e(&run)?;
+    let e2e = last_e2e(&run.episodes)?;
     let cpu = match (cpu0, cpu1) {
         (Some(a), Some(b)) if wall > 0.0 => 100.0 * (b - a) / wall,
         _ => return Err("cannot read floe-view's CPU time".into()),
@@ -306,7 +298,7 @@ pub fn measure(
                 let run = stack
                     .run_episodes(ClockMode::Realtime, 0, 1)
                     .map_err(|e| e.to_string())?;
-                let e2e = last_e2e(&run)?;
+                let e2e = last_e2e(&run.episodes)?;
                 eprintln!(
                     "floe bench: view pair {}/{pairs} without: e2e p50 {} us, p99 {} us",
                     k + 1,

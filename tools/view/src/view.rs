@@ -8,7 +8,7 @@
 //! at most `grid_hz` times a second.
 
 use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use floe_bag::convert::{Channel, Converter, SceneGeometry, WallClock, derived_channels, to_bytes};
@@ -93,7 +93,7 @@ struct ClientGoal {
 }
 
 struct GoalListener {
-    tx: Mutex<mpsc::Sender<ClientGoal>>,
+    tx: mpsc::Sender<ClientGoal>,
 }
 
 impl ServerListener for GoalListener {
@@ -104,10 +104,8 @@ impl ServerListener for GoalListener {
             encoding: channel.encoding.clone(),
             payload: payload.to_vec(),
         };
-        if let Ok(tx) = self.tx.lock() {
-            // the loop is gone only while the view shuts down
-            let _ = tx.send(goal);
-        }
+        // the loop is gone only while the view shuts down
+        let _ = self.tx.send(goal);
     }
 }
 
@@ -234,7 +232,7 @@ pub fn run(
         server = server
             .capabilities([Capability::ClientPublish])
             .supported_encodings([MESSAGE_ENCODING])
-            .listener(Arc::new(GoalListener { tx: Mutex::new(tx) }));
+            .listener(Arc::new(GoalListener { tx }));
     }
     let handle = server.start_blocking().map_err(|error| ViewError::Serve {
         addr: format!("{}:{}", opts.host, opts.port),
@@ -254,7 +252,6 @@ pub fn run(
     let mut latency = Latency::new();
     let mut bounds: Option<MapBounds> = None;
     let mut gate = GoalGate::new(opts.max_goal_hz);
-    let mut logged: BTreeMap<&'static str, ()> = BTreeMap::new();
     let grid_period = Duration::from_secs_f64(1.0 / opts.grid_hz);
     let mut grid_sent: Option<Instant> = None;
     let start = Instant::now();
@@ -303,13 +300,16 @@ pub fn run(
             })?;
         }
         while let Ok(goal) = rx.try_recv() {
-            let admitted = match &goal_publisher {
-                None => Err(Refusal::PublishingDisabled),
-                Some(_) => parse_goal(&goal.topic, &goal.encoding, &goal.payload)
-                    .and_then(|c| gate.admit(c, bounds, start.elapsed().as_secs_f64())),
-            };
-            match (admitted, &goal_publisher) {
-                (Ok((x, y)), Some(p)) => match p.publish(&Goal::at(Header::now(), x, y)) {
+            let admitted = goal_publisher
+                .as_ref()
+                .ok_or(Refusal::PublishingDisabled)
+                .and_then(|p| {
+                    let c = parse_goal(&goal.topic, &goal.encoding, &goal.payload)?;
+                    let (x, y) = gate.admit(c, bounds, start.elapsed().as_secs_f64())?;
+                    Ok((p, x, y))
+                });
+            match admitted {
+                Ok((p, x, y)) => match p.publish(&Goal::at(Header::now(), x, y)) {
                     Ok(_) => {
                         report.goals_published += 1;
                         eprintln!(
@@ -319,13 +319,14 @@ pub fn run(
                     }
                     Err(e) => eprintln!("floe view: warning: cannot publish the goal: {e}"),
                 },
-                (Ok(_), None) => {}
-                (Err(why), _) => {
-                    *report
+                Err(why) => {
+                    // the count says whether this kind was logged already
+                    let refused = report
                         .goals_refused
                         .entry(why.kind().to_owned())
-                        .or_default() += 1;
-                    if logged.insert(why.kind(), ()).is_none() {
+                        .or_default();
+                    *refused += 1;
+                    if *refused == 1 {
                         eprintln!(
                             "floe view: refused a goal from client {} on {}: {why} (further refusals of this kind are counted, not logged)",
                             goal.client, goal.topic
