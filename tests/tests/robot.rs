@@ -130,8 +130,11 @@ fn the_emulated_robot_reaches_the_goal_through_the_real_drivers() {
         .unwrap_or_else(|| panic!("no summary in:\n{out}"));
     let summary = EpisodeSummary::from_json_line(summary_line).unwrap();
     assert_eq!(summary.outcome, Outcome::Goal, "{out}");
+    // The path depends on the phase between revolutions, encoder readings and ticks, which
+    // differs every run: 1.08 to 1.30 measured on 2 cores under the parallel suite. The bound
+    // catches a robot that circles or backs off, not a timing-dependent detour.
     let ratio = summary.path_length_m / 3.0;
-    assert!(ratio < 1.3, "path ratio {ratio:.3}: {out}");
+    assert!(ratio < 1.6, "path ratio {ratio:.3}: {out}");
     // every revolution filled all 360 beams, the policy's 24 among them
     let lidar = report(&out, "lidar");
     let revolutions = lidar["fill"]["revolutions"].as_u64().unwrap();
