@@ -207,6 +207,24 @@ fn bad_flags_and_names_are_refused() {
         &["shield-threshold"],
     );
     refused(&["slam", "--ns", &ns, "--grid-every", "0"], &["grid-every"]);
+    let dir = temp_dir("bad-curve");
+    let curve = dir.path().join("x.curve.csv");
+    std::fs::write(
+        &curve,
+        "episode,scenario,outcome,steps,return,epsilon,mean_return_100,success_rate_100,env_steps,updates,wall_s\n\
+         1,paper-case1,goal,10,1.0,0.9,1.0,1.0,10,0,0.1\n\
+         2,paper-case1,goal,10,1.0,NaN,1.0,1.0,20,0,0.2\n",
+    )
+    .unwrap();
+    let curve = curve.display().to_string();
+    refused(
+        &["train", "--algo", "dqn", "--redraw-curve", &curve],
+        &[&format!("{curve}:3: epsilon")],
+    );
+    refused(
+        &["train", "--algo", "dqn", "--redraw-curve", "/no/such.csv"],
+        &["/no/such.csv"],
+    );
     refused(
         &["launch", "/no/such/launch.toml"],
         &["/no/such/launch.toml"],

@@ -57,6 +57,10 @@ pub struct Args {
     /// Also write the JSON to FILE.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Also draw the results into DIR: latency.png (IPC percentiles per transport and
+    /// payload, log scale) and lockstep.png (ticks/s per mode against the one-process bound).
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
     /// Where floe-sim, floe-drive, floe-slam and floe-policy are (default: next to floe-bench).
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,

@@ -15,6 +15,7 @@ pub mod compute;
 pub mod ipc;
 pub mod machine;
 pub mod pipeline;
+pub mod plots;
 pub mod procs;
 pub mod report;
 pub mod stats;

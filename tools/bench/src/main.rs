@@ -42,6 +42,12 @@ fn main() -> ExitCode {
         eprintln!("floe-bench: error: cannot write {}: {e}", path.display());
         return ExitCode::FAILURE;
     }
+    if let Some(dir) = &args.plots
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        eprintln!("floe-bench: error: cannot create {}: {e}", dir.display());
+        return ExitCode::FAILURE;
+    }
     let stop = Shutdown::install();
     let report = match floe_bench::run(&args, &stop) {
         Ok(r) => r,
@@ -73,6 +79,24 @@ fn main() -> ExitCode {
     {
         eprintln!("floe-bench: error: cannot write {}: {e}", path.display());
         return ExitCode::FAILURE;
+    }
+    if let Some(dir) = &args.plots {
+        match floe_bench::plots::write(&report, dir) {
+            Ok(drawn) => {
+                for (path, r) in drawn {
+                    eprintln!(
+                        "floe-bench: wrote {} ({} x {} px)",
+                        path.display(),
+                        r.width,
+                        r.height
+                    );
+                }
+            }
+            Err(e) => {
+                eprintln!("floe-bench: error: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
     }
     if let Err(e) = floe_runtime::output::finish() {
         eprintln!("floe-bench: error: cannot write the output: {e}");

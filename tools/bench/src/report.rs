@@ -679,7 +679,7 @@ pub fn render(r: &Report) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn ipc_row(t: Transport, m: Mode, p: Payload, read: bool, p50: f64) -> IpcRow {
@@ -716,7 +716,8 @@ mod tests {
         }
     }
 
-    fn report() -> Report {
+    /// A small report of every kind of figure (also for the plots' tests).
+    pub(crate) fn report() -> Report {
         let ipc = vec![
             ipc_row(Transport::Floe, Mode::Poll, Payload::Scan, false, 1.1),
             ipc_row(Transport::Iceoryx2, Mode::Poll, Payload::Scan, false, 1.0),

@@ -224,17 +224,63 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<Vec2>, floe_sim::trajectory::T
         .collect())
 }
 
-/// Draws the trajectory (blue) and the shortest feasible path (green, dashed) over the world.
-pub fn draw(s: &Scenario, trajectory: &[Vec2], out: &Path) -> Result<(), viz::VizError> {
+/// Draws the episode: the trajectory (blue) and the shortest feasible path (green, dashed)
+/// over the world, titled with the scenario, policy, seed and outcome, with metre axes and a
+/// legend. Returns what was drawn.
+pub fn draw(
+    s: &Scenario,
+    summary: &UpSummary,
+    trajectory: &[Vec2],
+    out: &Path,
+) -> Result<viz::Rendered, viz::VizError> {
     let mut pic = viz::Picture::of_scenario(s, 80.0);
+    let mut legend = vec![viz::LegendEntry::line(
+        format!(
+            "trajectory ({}, {:.2} m)",
+            summary.policy, summary.path_length_m
+        ),
+        viz::Rgba::BLUE,
+        3.0,
+    )];
     if let Some(p) = sim::path::shortest_path(s) {
         pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.0);
+        legend.push(viz::LegendEntry::dashed(
+            format!("shortest feasible path ({:.2} m)", p.length_m),
+            viz::Rgba::GREEN,
+            2.0,
+        ));
     }
     pic.path(trajectory, viz::Rgba::BLUE, 3.0);
     if let Some(last) = trajectory.last() {
         pic.disc(*last, 0.08, viz::Rgba::BLUE, None);
+        legend.push(viz::LegendEntry::new(
+            "where the episode ended",
+            viz::Mark::Disc {
+                fill: viz::Rgba::BLUE,
+                outline: None,
+            },
+        ));
     }
-    pic.save_png(out)
+    legend.extend(viz::scenario_legend(s));
+    let ratio = summary
+        .path_ratio
+        .map_or(String::new(), |r| format!(", path ratio {r:.3}"));
+    viz::WorldFigure::new(
+        &pic,
+        format!(
+            "floe up: {} on {}, seed {}",
+            summary.policy, summary.scenario, summary.seed
+        ),
+    )
+    .subtitle(format!(
+        "{} after {:.1} s simulated, path {:.2} m{ratio}, closest approach {:.2} m",
+        summary.outcome.as_str(),
+        summary.sim_time_s,
+        summary.path_length_m,
+        summary.min_clearance_m
+    ))
+    .legend(legend)
+    .save(out)
 }
 
 /// The live status line, drawn by a thread tapping `episode`, `ground_truth` and `scan`.
@@ -547,14 +593,11 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
         }
     };
     drop(csv_file);
-    let drawn = match draw(&scenario, &trajectory, &picture) {
-        Ok(()) => Some(picture.as_path()),
-        Err(e) => {
-            print_stderr(&format!("floe up: warning: no picture: {e}"))?;
-            None
-        }
-    };
-    let summary = summarize(&line, &scenario, &opts.policy, drawn);
+    let mut summary = summarize(&line, &scenario, &opts.policy, None);
+    match draw(&scenario, &summary, &trajectory, &picture) {
+        Ok(_) => summary.picture = Some(picture.display().to_string()),
+        Err(e) => print_stderr(&format!("floe up: warning: no picture: {e}"))?,
+    }
     if !display.headless {
         print_stderr(&report.table())?;
     }
@@ -570,6 +613,34 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
 #[cfg(test)]
 mod run_tests {
     use super::*;
+
+    #[test]
+    fn the_picture_says_what_it_shows() {
+        let s = Scenario::load("paper-case1").unwrap();
+        let episode = EpisodeSummary::from_json_line(
+            r#"{"scenario":"paper-case1","episode":0,"seed":3,"outcome":"goal","path_length_m":15.2,"sim_time_s":101.0,"ticks":1010,"min_clearance_m":0.3,"final_distance_to_goal_m":0.2,"e2e_latency_us":{"p50":1.0,"p99":2.0,"max":3.0},"e2e_samples":10}"#,
+        )
+        .unwrap();
+        let summary = summarize(&episode, &s, "dqn", None);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("up.png");
+        let trajectory = [s.start.position(), Vec2::new(6.0, 6.0), s.goal];
+        let r = draw(&s, &summary, &trajectory, &out).unwrap();
+        let bytes = std::fs::read(&out).unwrap();
+        assert_eq!(viz::png_size(&bytes), Some((r.width, r.height)));
+        assert_eq!(r.legend[0], "trajectory (dqn, 15.20 m)");
+        assert!(
+            r.legend[1].starts_with("shortest feasible path ("),
+            "{:?}",
+            r.legend
+        );
+        assert_eq!(r.legend[2], "where the episode ended");
+        assert!(
+            r.legend.contains(&"person's route".to_string()),
+            "{:?}",
+            r.legend
+        );
+    }
 
     #[test]
     fn speed_must_be_in_range() {

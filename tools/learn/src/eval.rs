@@ -397,8 +397,9 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     }
 }
 
-/// The file name of a scenario's picture.
-pub fn picture_name(scenario: &str) -> String {
+/// The file names of a scenario's three pictures: the trajectories, the outcome rates and
+/// the path ratios.
+pub fn picture_names(scenario: &str) -> [String; 3] {
     let safe: String = scenario
         .chars()
         .map(|c| {
@@ -409,7 +410,11 @@ pub fn picture_name(scenario: &str) -> String {
             }
         })
         .collect();
-    format!("{safe}.png")
+    [
+        format!("{safe}.png"),
+        format!("{safe}.outcomes.png"),
+        format!("{safe}.path-ratio.png"),
+    ]
 }
 
 /// The Markdown report.
@@ -510,43 +515,82 @@ pub fn report_md(cfg: &EvalConfig, rows: &[Row]) -> String {
             opt(r.decision_us_p99, 2),
         ));
     }
-    s.push_str("\n## Trajectories (the paper's Figure 10)\n\nFor each scenario, the first episode of each policy drawn solid, the next nine faint; the shortest feasible path dashed grey. Colours: ");
-    let names = ["blue", "orange", "green", "purple", "red"];
-    for (i, p) in policies.iter().enumerate() {
-        s.push_str(&format!(
-            "{} {p}{}",
-            names[i % names.len()],
-            if i + 1 < policies.len() {
-                ", "
-            } else {
-                ".\n\n"
-            }
-        ));
-    }
+    s.push_str("\n## Pictures\n\nFor each scenario: the trajectories (the paper's Figure 10; the first episode of each policy solid, the next nine on the same world faint, the shortest feasible path dashed), the outcome rates per policy, and the path ratio of every successful episode per policy.\n\n");
     for sc in &scenarios {
-        s.push_str(&format!("![{sc}]({})\n", picture_name(sc)));
+        let [traj, outcomes, ratio] = picture_names(sc);
+        s.push_str(&format!(
+            "### {sc}\n\n![{sc}: trajectories]({traj})\n\n![{sc}: outcomes]({outcomes}) ![{sc}: path ratio]({ratio})\n\n"
+        ));
     }
     s
 }
 
-/// Draws a scenario's picture with the policies' trajectories.
-pub fn picture(
+/// "0..9", or "4" for one.
+fn seed_span(first: u64, n: usize) -> String {
+    match n {
+        0 => "none".into(),
+        1 => first.to_string(),
+        _ => format!("{first}..{}", first + n as u64 - 1),
+    }
+}
+
+/// The seeds of a row's episodes, as a span.
+fn row_seeds(r: &Row) -> String {
+    seed_span(r.first_seed, r.episodes)
+}
+
+/// Each policy's success rate, "dqn 100 %, ql 95 %".
+fn success_line(rows: &[&Row]) -> String {
+    rows.iter()
+        .map(|r| format!("{} {:.0} %", r.policy, 100.0 * r.success_rate))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Draws a scenario's three pictures into `dir`; returns them (for their legends).
+pub fn pictures(
     sel: &ScenarioSel,
     cfg: &EvalConfig,
+    name: &str,
     rows: &[&Row],
-    path: &Path,
-) -> Result<(), String> {
-    let (scenario, _, _, _) = sel.world(cfg.seed, 0);
-    let mut pic = viz::Picture::of_scenario(&scenario, 80.0);
-    if let Some(p) = sim::path::shortest_path(&scenario) {
-        pic.dashed_path(&p.points, viz::Rgba::GREY, 1.5);
+    dir: &Path,
+) -> Result<Vec<viz::Rendered>, String> {
+    let [traj, outcomes, ratio] = picture_names(name);
+    let drawn = [
+        trajectory_picture(sel, cfg, name, rows)?,
+        outcome_chart(name, rows)?,
+        path_ratio_chart(name, rows)?,
+    ];
+    for (r, file) in drawn.iter().zip([traj, outcomes, ratio]) {
+        r.save(&dir.join(file)).map_err(|e| e.to_string())?;
     }
+    Ok(drawn.into())
+}
+
+fn series_color(i: usize) -> viz::Rgba {
+    viz::Rgba::SERIES[i % viz::Rgba::SERIES.len()]
+}
+
+/// The scenario with each policy's first ten episodes on its first world (the paper's
+/// Figure 10).
+pub fn trajectory_picture(
+    sel: &ScenarioSel,
+    cfg: &EvalConfig,
+    name: &str,
+    rows: &[&Row],
+) -> Result<viz::Rendered, String> {
+    let (scenario, world, _, _) = sel.world(cfg.seed, 0);
+    // 50 px a metre: a 12 m world is 630 px, and the shipped reports stay small.
+    let mut pic = viz::Picture::of_scenario(&scenario, 50.0);
+    let mut legend = Vec::new();
+    let mut first_seed = cfg.seed;
+    let mut drawn = 0;
     for (i, r) in rows.iter().enumerate() {
-        let c = viz::Rgba::SERIES[i % viz::Rgba::SERIES.len()];
+        let c = series_color(i);
         let same_world: Vec<&EpisodeResult> = r
             .results
             .iter()
-            .filter(|e| e.world == r.results[0].world)
+            .filter(|e| e.world == world)
             .take(10)
             .collect();
         for e in same_world.iter().skip(1) {
@@ -554,10 +598,132 @@ pub fn picture(
         }
         if let Some(e) = same_world.first() {
             pic.path(&e.trajectory, c, 3.0);
+            first_seed = e.seed;
+            drawn = drawn.max(same_world.len());
+            legend.push(viz::LegendEntry::line(
+                format!("{}, seed {}: {}", r.policy, e.seed, e.outcome),
+                c,
+                3.0,
+            ));
+        }
+        if same_world.len() > 1 {
+            let faint: Vec<&str> = same_world[1..].iter().map(|e| e.outcome.as_str()).collect();
+            let goals = faint.iter().filter(|o| **o == "goal").count();
+            legend.push(viz::LegendEntry::line(
+                format!(
+                    "{}, seeds {}: {goals} of {} at the goal",
+                    r.policy,
+                    seed_span(same_world[1].seed, faint.len()),
+                    faint.len()
+                ),
+                c.with_alpha(70),
+                1.5,
+            ));
         }
     }
-    let png = pic.encode_png().map_err(|e| e.to_string())?;
-    write_file(path, &png)
+    if let Some(p) = sim::path::shortest_path(&scenario) {
+        pic.dashed_path(&p.points, viz::Rgba::GREY, 1.5);
+        legend.push(viz::LegendEntry::dashed(
+            format!("shortest feasible path ({:.2} m)", p.length_m),
+            viz::Rgba::GREY,
+            1.5,
+        ));
+    }
+    legend.extend(viz::scenario_legend(&scenario));
+    let shown = if name == "random" {
+        format!("world {world}, seed {first_seed}")
+    } else {
+        format!("seeds {}", seed_span(first_seed, drawn))
+    };
+    let all = rows.first().map_or(String::new(), |r| row_seeds(r));
+    viz::WorldFigure::new(
+        &pic,
+        format!(
+            "{name}: trajectories ({})",
+            rows.iter()
+                .map(|r| r.policy.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    )
+    .subtitle(format!(
+        "{shown}; success over seeds {all}: {}",
+        success_line(rows)
+    ))
+    .legend(legend)
+    .render()
+    .map_err(|e| e.to_string())
+}
+
+/// Success, collision and timeout rates per policy.
+pub fn outcome_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, String> {
+    let rate = |f: fn(&Row) -> f64| rows.iter().map(|r| Some(100.0 * f(r))).collect::<Vec<_>>();
+    let episodes = rows.first().map_or(0, |r| r.episodes);
+    viz::chart::BarChart {
+        title: format!("{name}: outcomes per policy"),
+        subtitle: Some(format!(
+            "{episodes} episodes each, seeds {}",
+            rows.first().map_or(String::new(), |r| row_seeds(r))
+        )),
+        categories: rows.iter().map(|r| r.policy.clone()).collect(),
+        groups: vec![
+            ("success (goal reached)".into(), viz::Rgba::GREEN),
+            ("collision".into(), viz::Rgba::RED),
+            ("timeout".into(), viz::Rgba::GREY),
+        ],
+        values: vec![
+            rate(|r| r.success_rate),
+            rate(|r| r.collision_rate),
+            rate(|r| r.timeout_rate),
+        ],
+        y_desc: "episodes (%)".into(),
+        y_range: 0.0..110.0,
+        references: Vec::new(),
+        value_label: |v| format!("{v:.0}"),
+        size: (160 + 150 * rows.len() as u32, 360),
+    }
+    .render()
+    .map_err(|e| e.to_string())
+}
+
+/// The path ratio of every successful episode, per policy.
+pub fn path_ratio_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, String> {
+    let samples: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            r.results
+                .iter()
+                .filter(|e| e.outcome == "goal" && e.shortest_m > 0.0)
+                .map(|e| e.path_length_m / e.shortest_m)
+                .collect()
+        })
+        .collect();
+    viz::chart::BoxChart {
+        title: format!("{name}: path ratio per policy"),
+        subtitle: Some(format!(
+            "path length over the shortest feasible path, successful episodes of seeds {}",
+            rows.first().map_or(String::new(), |r| row_seeds(r))
+        )),
+        categories: rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (r.policy.clone(), series_color(i)))
+            .collect(),
+        samples,
+        y_desc: "path ratio".into(),
+        references: vec![viz::chart::Reference {
+            label: "1 = the shortest feasible path".into(),
+            value: 1.0,
+            style: viz::LineStyle {
+                color: viz::Rgba::GREY,
+                width_px: 1.5,
+                dashed: true,
+            },
+        }],
+        size: (160 + 150 * rows.len() as u32, 360),
+    }
+    .render()
+    .map_err(|e| e.to_string())
 }
 
 /// Runs the whole evaluation and writes the report; returns the rows.
@@ -615,10 +781,77 @@ pub fn run(cfg: &EvalConfig) -> Result<Vec<Row>, String> {
             rows.push(row);
         }
         let mine: Vec<&Row> = rows.iter().filter(|r| &r.scenario == name).collect();
-        picture(sel, cfg, &mine, &cfg.out.join(picture_name(name)))?;
+        pictures(sel, cfg, name, &mine, &cfg.out)?;
     }
     write_file(&cfg.out.join("report.md"), report_md(cfg, &rows).as_bytes())?;
     let json = serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?;
     write_file(&cfg.out.join("report.json"), json.as_bytes())?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pictures_name_every_policy_they_draw() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = EvalConfig {
+            scenarios: vec!["club-room".into()],
+            policies: vec!["dqn".into(), "dwa".into()],
+            episodes: 3,
+            seed: 0,
+            out: dir.path().to_path_buf(),
+            ipc: false,
+            shield: true,
+            jobs: 2,
+            bin_dir: PathBuf::new(),
+            quiet: true,
+        };
+        let sel = ScenarioSel::parse("club-room").unwrap();
+        let rows: Vec<Row> = cfg
+            .policies
+            .iter()
+            .map(|p| evaluate_pair(&cfg, "club-room", &sel, &resolve_policy(p).unwrap()).unwrap())
+            .collect();
+        let refs: Vec<&Row> = rows.iter().collect();
+        let drawn = pictures(&sel, &cfg, "club-room", &refs, dir.path()).unwrap();
+        for (r, file) in drawn.iter().zip(picture_names("club-room")) {
+            let bytes = std::fs::read(dir.path().join(&file)).unwrap();
+            assert_eq!(viz::png_size(&bytes), Some((r.width, r.height)), "{file}");
+        }
+        let [traj, outcomes, ratios] = [&drawn[0].legend, &drawn[1].legend, &drawn[2].legend];
+        for row in &rows {
+            let first = &row.results[0];
+            let solid = format!("{}, seed 0: {}", row.policy, first.outcome);
+            assert!(traj.contains(&solid), "{solid} not in {traj:?}");
+            let goals = row.results[1..]
+                .iter()
+                .filter(|e| e.outcome == "goal")
+                .count();
+            let faint = format!("{}, seeds 1..2: {goals} of 2 at the goal", row.policy);
+            assert!(traj.contains(&faint), "{faint} not in {traj:?}");
+            let successes = row.results.iter().filter(|e| e.outcome == "goal").count();
+            let in_ratios = ratios
+                .iter()
+                .any(|l| l.starts_with(&format!("{} (", row.policy)));
+            assert_eq!(in_ratios, successes > 0, "{ratios:?}");
+        }
+        assert!(traj.iter().any(|l| l.starts_with("shortest feasible path")));
+        assert!(
+            traj.iter().any(|l| l == "table"),
+            "club-room's own obstacles: {traj:?}"
+        );
+        assert_eq!(
+            outcomes,
+            &["success (goal reached)", "collision", "timeout"]
+        );
+        let md = report_md(&cfg, &rows);
+        for file in picture_names("club-room") {
+            assert!(
+                md.contains(&format!("({file})")),
+                "{file} not linked in the report"
+            );
+        }
+    }
 }

@@ -1,5 +1,5 @@
 //! The pieces of the shared training loop ([`crate::trainer`]): episode statistics over
-//! the last 100 episodes, the progress bar, the learning curve (CSV and PNG), validation
+//! the last 100 episodes, the progress bar, the learning curve (CSV and chart), validation
 //! on held-out training seeds through the in-process stack (shield and SLAM-lite on, as
 //! deployed), and writing the policy file.
 
@@ -33,6 +33,8 @@ pub struct CurveRow {
     pub env_steps: u64,
     pub updates: u64,
     pub wall_s: f64,
+    /// The validation run after this episode, if one was.
+    pub validation: Option<Score>,
 }
 
 /// The sliding window and the curve.
@@ -76,6 +78,7 @@ impl Stats {
             env_steps: self.env_steps,
             updates,
             wall_s,
+            validation: None,
         });
         self.rows.last().expect("just pushed")
     }
@@ -187,14 +190,26 @@ pub fn sibling(out: &Path, suffix: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{suffix}"))
 }
 
-/// Writes the learning curve as CSV.
+/// The learning curve CSV's columns.
+pub const CURVE_COLUMNS: &str = "episode,scenario,outcome,steps,return,epsilon,mean_return_100,success_rate_100,env_steps,updates,wall_s,validation_success,validation_path_ratio";
+
+/// Writes the learning curve as CSV (the validation columns empty where none ran).
 pub fn write_curve_csv(path: &Path, rows: &[CurveRow]) -> Result<(), String> {
-    let mut s = String::from(
-        "episode,scenario,outcome,steps,return,epsilon,mean_return_100,success_rate_100,env_steps,updates,wall_s\n",
-    );
+    let mut s = format!("{CURVE_COLUMNS}\n");
     for r in rows {
+        let (vs, vr) = match r.validation {
+            Some(v) => (
+                format!("{:.3}", v.success_rate),
+                if v.path_ratio.is_finite() {
+                    format!("{:.4}", v.path_ratio)
+                } else {
+                    String::new()
+                },
+            ),
+            None => (String::new(), String::new()),
+        };
         s.push_str(&format!(
-            "{},{},{},{},{:.3},{:.4},{:.3},{:.3},{},{},{:.2}\n",
+            "{},{},{},{},{:.3},{:.4},{:.3},{:.3},{},{},{:.2},{vs},{vr}\n",
             r.episode,
             r.scenario,
             r.outcome,
@@ -211,6 +226,116 @@ pub fn write_curve_csv(path: &Path, rows: &[CurveRow]) -> Result<(), String> {
     write_file(path, s.as_bytes())
 }
 
+/// Reads a learning curve CSV written by [`write_curve_csv`] (or by an earlier floe, without
+/// the validation columns). Errors name the file, line and column.
+pub fn read_curve_csv(path: &Path) -> Result<Vec<CurveRow>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| h.trim() == name);
+    let need = |name: &str| {
+        col(name).ok_or_else(|| {
+            format!(
+                "{}:1: no column {name} (not a learning curve CSV)",
+                path.display()
+            )
+        })
+    };
+    let [
+        episode,
+        scenario,
+        outcome,
+        steps,
+        ret,
+        eps,
+        mean,
+        success,
+        env_steps,
+        updates,
+        wall,
+    ] = [
+        "episode",
+        "scenario",
+        "outcome",
+        "steps",
+        "return",
+        "epsilon",
+        "mean_return_100",
+        "success_rate_100",
+        "env_steps",
+        "updates",
+        "wall_s",
+    ]
+    .map(need);
+    let (episode, scenario, outcome, steps, ret, eps, mean, success, env_steps, updates, wall) = (
+        episode?, scenario?, outcome?, steps?, ret?, eps?, mean?, success?, env_steps?, updates?,
+        wall?,
+    );
+    let (vsuccess, vratio) = (col("validation_success"), col("validation_path_ratio"));
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let at = |i: usize, name: &str| -> Result<&str, String> {
+            fields
+                .get(i)
+                .map(|f| f.trim())
+                .ok_or_else(|| format!("{}:{}: missing field {name}", path.display(), n + 2))
+        };
+        let bad = |name: &str, v: &str| {
+            format!("{}:{}: {name}: cannot read {v:?}", path.display(), n + 2)
+        };
+        let int = |i: usize, name: &str| -> Result<u64, String> {
+            let v = at(i, name)?;
+            v.parse().map_err(|_| bad(name, v))
+        };
+        let real = |i: usize, name: &str| -> Result<f64, String> {
+            let v = at(i, name)?;
+            v.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(name, v))
+        };
+        let outcome = match at(outcome, "outcome")? {
+            "goal" => Outcome::Goal,
+            "collision" => Outcome::Collision,
+            "timeout" => Outcome::Timeout,
+            "running" => Outcome::Running,
+            v => return Err(bad("outcome", v)),
+        };
+        let validation = match vsuccess.and_then(|i| fields.get(i)).map(|f| f.trim()) {
+            None | Some("") => None,
+            Some(v) => Some(Score {
+                success_rate: v
+                    .parse::<f32>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| bad("validation_success", v))?,
+                path_ratio: vratio
+                    .and_then(|i| fields.get(i))
+                    .and_then(|f| f.trim().parse::<f32>().ok())
+                    .unwrap_or(f32::NAN),
+                episodes: 0,
+            }),
+        };
+        rows.push(CurveRow {
+            episode: int(episode, "episode")?,
+            scenario: at(scenario, "scenario")?.to_string(),
+            outcome,
+            steps: int(steps, "steps")?,
+            episode_return: real(ret, "return")? as f32,
+            epsilon: real(eps, "epsilon")? as f32,
+            mean_return_100: real(mean, "mean_return_100")? as f32,
+            success_rate_100: real(success, "success_rate_100")? as f32,
+            env_steps: int(env_steps, "env_steps")?,
+            updates: int(updates, "updates")?,
+            wall_s: real(wall, "wall_s")?,
+            validation,
+        });
+    }
+    Ok(rows)
+}
+
 /// Writes a file, creating its directory; one-line error naming it.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), String> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -220,74 +345,112 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), String> {
     std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-/// The learning curve as a PNG (no text rendering is available, so the legend is in
-/// the CSV's header and the README): x is the episode; blue is the mean return over the
-/// last 100 episodes (scaled from [-250, 250] to the plot's height), green the success
-/// rate over the last 100 (0 to 1), grey epsilon (0 to 1); faint grid lines at every
-/// tenth of each axis.
-pub fn write_curve_png(path: &Path, rows: &[CurveRow]) -> Result<(), String> {
-    let (w, h) = (10.0f32, 5.0f32);
-    let mut pic = viz::Picture::new(w, h, 80.0).map_err(|e| e.to_string())?;
-    let grid = viz::Rgba(225, 225, 225, 255);
-    for i in 0..=10 {
-        let x = w * i as f32 / 10.0;
-        let y = h * i as f32 / 10.0;
-        pic.path(
-            &[
-                sim::geometry::Vec2::new(x, 0.0),
-                sim::geometry::Vec2::new(x, h),
-            ],
-            grid,
-            1.0,
-        );
-        pic.path(
-            &[
-                sim::geometry::Vec2::new(0.0, y),
-                sim::geometry::Vec2::new(w, y),
-            ],
-            grid,
-            1.0,
-        );
-    }
-    let axis = viz::Rgba::BLACK;
-    pic.path(
-        &[
-            sim::geometry::Vec2::new(0.0, h),
-            sim::geometry::Vec2::new(0.0, 0.0),
-            sim::geometry::Vec2::new(w, 0.0),
-        ],
-        axis,
-        2.0,
-    );
-    // the zero-return line
-    pic.dashed_path(
-        &[
-            sim::geometry::Vec2::new(0.0, h * 0.5),
-            sim::geometry::Vec2::new(w, h * 0.5),
-        ],
-        viz::Rgba::BLUE.with_alpha(120),
-        1.0,
-    );
-    let n = rows.len().max(2) as f32;
+/// The learning curve as a chart: episodes on x; the top panel the success rate over the
+/// last 100 episodes, epsilon and the validation results (0 to 1), the bottom panel the
+/// mean return over the last 100 episodes.
+pub fn curve_chart(algo: &str, rows: &[CurveRow]) -> viz::chart::LineChart {
+    use viz::chart::{LineChart, Panel, Series};
+    // At most about 2000 points a series: a long run's curve stays light.
     let step = (rows.len() / 2000).max(1);
-    let series = |f: &dyn Fn(&CurveRow) -> f32| -> Vec<sim::geometry::Vec2> {
+    let series = |f: &dyn Fn(&CurveRow) -> f32| -> Vec<(f64, f64)> {
         rows.iter()
-            .enumerate()
             .step_by(step)
-            .map(|(i, r)| {
-                sim::geometry::Vec2::new(w * i as f32 / (n - 1.0), h * f(r).clamp(0.0, 1.0))
-            })
+            .chain(rows.last())
+            .map(|r| (r.episode as f64, f64::from(f(r))))
             .collect()
     };
-    pic.path(&series(&|r| r.epsilon), viz::Rgba::GREY, 1.5);
-    pic.path(
-        &series(&|r| (r.mean_return_100 + 250.0) / 500.0),
-        viz::Rgba::BLUE,
-        2.0,
-    );
-    pic.path(&series(&|r| r.success_rate_100), viz::Rgba::GREEN, 2.0);
-    let png = pic.encode_png().map_err(|e| e.to_string())?;
-    write_file(path, &png)
+    let validation: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| {
+            r.validation
+                .map(|v| (r.episode as f64, f64::from(v.success_rate)))
+        })
+        .collect();
+    let last = rows.last();
+    let episodes = last.map_or(0, |r| r.episode);
+    let (lo, hi) = rows
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), r| {
+            (a.min(r.mean_return_100), b.max(r.mean_return_100))
+        });
+    let (lo, hi) = if lo.is_finite() {
+        let pad = ((hi - lo) * 0.08).max(1.0);
+        (f64::from(lo - pad), f64::from(hi + pad))
+    } else {
+        (-1.0, 1.0)
+    };
+    let mut top = vec![
+        Series::line(
+            "success rate, last 100 episodes",
+            viz::Rgba::GREEN,
+            2.0,
+            series(&|r| r.success_rate_100),
+        ),
+        Series::dashed(
+            "epsilon (exploration)",
+            viz::Rgba::GREY,
+            1.5,
+            series(&|r| r.epsilon),
+        ),
+    ];
+    top.push(Series::markers(
+        "validation success (held-out training seeds)",
+        viz::Rgba::ORANGE,
+        validation,
+    ));
+    LineChart {
+        title: format!("{} learning curve: {episodes} episodes", algo.to_uppercase()),
+        subtitle: last.map(|r| {
+            let mut mix: Vec<&str> = Vec::new();
+            for r in rows {
+                if !mix.contains(&r.scenario.as_str()) {
+                    mix.push(&r.scenario);
+                }
+            }
+            format!(
+                "on {}: {} env steps, {} updates, {:.0} s of training; last 100 episodes: success {:.0} %, mean return {:.1}",
+                mix.join(", "),
+                viz::chart::number(r.env_steps as f64),
+                viz::chart::number(r.updates as f64),
+                r.wall_s,
+                100.0 * r.success_rate_100,
+                r.mean_return_100
+            )
+        }),
+        x_desc: "episode".into(),
+        x_range: 0.0..(episodes.max(1) as f64),
+        panels: vec![
+            Panel {
+                y_desc: "rate (0 to 1)".into(),
+                y_range: 0.0..1.05,
+                series: top,
+            },
+            Panel {
+                y_desc: "return".into(),
+                y_range: lo..hi,
+                series: vec![Series::line(
+                    "mean return, last 100 episodes",
+                    viz::Rgba::BLUE,
+                    2.0,
+                    series(&|r| r.mean_return_100),
+                )],
+            },
+        ],
+        panel_size: (900, 300),
+    }
+}
+
+/// Draws the learning curve ([`curve_chart`]) as a PNG.
+pub fn write_curve_png(
+    path: &Path,
+    algo: &str,
+    rows: &[CurveRow],
+) -> Result<viz::Rendered, String> {
+    let r = curve_chart(algo, rows)
+        .render()
+        .map_err(|e| e.to_string())?;
+    r.save(path).map_err(|e| e.to_string())?;
+    Ok(r)
 }
 
 /// A held-out check of a policy through the in-process stack (SLAM-lite and the shield,
@@ -349,9 +512,9 @@ impl Validation {
         as_policy: impl FnOnce(P) -> Policy,
         progress: &Progress,
         best: &mut Option<(u64, Score, P)>,
-    ) {
+    ) -> Option<Score> {
         if every == 0 || !episodes.is_multiple_of(every) || self.is_empty() {
-            return;
+            return None;
         }
         let score = self.run(&as_policy(policy.clone()));
         progress.println(&format!(
@@ -363,6 +526,7 @@ impl Validation {
         if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
             *best = Some((episodes, score, policy.clone()));
         }
+        Some(score)
     }
 
     /// `seeds_per_scenario` seeds (training range, never evaluation seeds) on each of
@@ -457,4 +621,112 @@ pub fn save_policy(
     file.header.metrics = metrics;
     let bytes = file.to_bytes().map_err(|e| e.to_string())?;
     write_file(out, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows() -> Vec<CurveRow> {
+        let mut stats = Stats::default();
+        for i in 0..250u64 {
+            let outcome = if i % 3 == 0 {
+                Outcome::Goal
+            } else {
+                Outcome::Collision
+            };
+            stats.env_steps += 100;
+            stats.record(
+                "paper-case1",
+                outcome,
+                100,
+                i as f32 - 100.0,
+                0.99f32.powi(i as i32),
+                i * 10,
+                i as f64 * 0.1,
+            );
+            if (i + 1) % 100 == 0 {
+                stats.rows.last_mut().unwrap().validation = Some(Score {
+                    success_rate: 0.5,
+                    path_ratio: 1.1,
+                    episodes: 20,
+                });
+            }
+        }
+        stats.rows
+    }
+
+    #[test]
+    fn the_curve_round_trips_through_its_csv() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.curve.csv");
+        let rows = rows();
+        write_curve_csv(&path, &rows).unwrap();
+        let back = read_curve_csv(&path).unwrap();
+        assert_eq!(back.len(), rows.len());
+        assert_eq!(back[99].validation.map(|v| v.success_rate), Some(0.5));
+        assert!(back[98].validation.is_none());
+        assert_eq!(back[249].env_steps, rows[249].env_steps);
+        assert_eq!(back[249].outcome, rows[249].outcome);
+        assert!((back[249].epsilon - rows[249].epsilon).abs() < 1e-4);
+        // a file of an earlier floe, without the validation columns, still reads
+        let old = dir.path().join("old.csv");
+        std::fs::write(&old, "episode,scenario,outcome,steps,return,epsilon,mean_return_100,success_rate_100,env_steps,updates,wall_s\n4,random,collision,145,-197.703,0.9703,-189.963,0.000,1324,630,0.14\n").unwrap();
+        assert_eq!(read_curve_csv(&old).unwrap().len(), 1);
+        std::fs::write(&old, "episode,scenario,outcome,steps,return,epsilon,mean_return_100,success_rate_100,env_steps,updates,wall_s\n4,random,crashed,145,-1,0.9,-1,0,1,1,0.1\n").unwrap();
+        let e = read_curve_csv(&old).unwrap_err();
+        assert!(
+            e.ends_with("old.csv:2: outcome: cannot read \"crashed\""),
+            "{e}"
+        );
+        std::fs::write(&old, "a,b\n").unwrap();
+        assert!(
+            read_curve_csv(&old)
+                .unwrap_err()
+                .contains(":1: no column episode")
+        );
+    }
+
+    #[test]
+    fn the_curve_has_labelled_panels_a_legend_and_its_size() {
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("x.curve.png");
+        let r = write_curve_png(&png, "dqn", &rows()).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(viz::png_size(&bytes), Some((r.width, r.height)));
+        assert!(
+            r.width > 900 && r.height > 600,
+            "{} x {}",
+            r.width,
+            r.height
+        );
+        assert_eq!(
+            r.legend,
+            [
+                "success rate, last 100 episodes",
+                "epsilon (exploration)",
+                "validation success (held-out training seeds)",
+                "mean return, last 100 episodes",
+            ]
+        );
+        let chart = curve_chart("dqn", &rows());
+        assert_eq!(chart.title, "DQN learning curve: 250 episodes");
+        assert_eq!(
+            chart.panels[0].series[2].points.len(),
+            2,
+            "two validations marked"
+        );
+        // without validations the legend does not list them
+        let mut bare = rows();
+        bare.iter_mut().for_each(|r| r.validation = None);
+        let legend: Vec<String> = curve_chart("ql", &bare)
+            .legend()
+            .into_iter()
+            .map(|e| e.label)
+            .collect();
+        assert!(
+            !legend.iter().any(|l| l.starts_with("validation")),
+            "{legend:?}"
+        );
+    }
 }

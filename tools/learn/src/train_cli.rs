@@ -69,6 +69,9 @@ pub struct Args {
     /// Learning-curve CSV (default: next to --out, STEM.curve.csv; the PNG beside it).
     #[arg(long)]
     pub curve: Option<PathBuf>,
+    /// Only draw the learning-curve PNG of an earlier run from its CSV (beside it), then exit.
+    #[arg(long, value_name = "CSV")]
+    pub redraw_curve: Option<PathBuf>,
     /// Write a checkpoint (STEM.ckpt.floepol next to --out) every this many episodes; 0: never.
     #[arg(long, default_value_t = 250)]
     pub checkpoint_every: u64,

@@ -191,7 +191,7 @@ impl<P: Learned> Session<'_, P> {
         );
         self.progress.show(row, self.cfg.episodes, extra, false);
         let n = self.stats.episodes();
-        self.validation.keep_best(
+        let validated = self.validation.keep_best(
             self.cfg.validate_every,
             n,
             policy,
@@ -199,6 +199,9 @@ impl<P: Learned> Session<'_, P> {
             &self.progress,
             &mut self.best,
         );
+        if let Some(row) = self.stats.rows.last_mut() {
+            row.validation = validated;
+        }
         (self.checkpoint)(n, self.stats.env_steps, policy);
     }
 }

@@ -19,7 +19,9 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 
 use crate::episodes::{Mix, StartParams};
-use crate::run::{Score, Validation, save_policy, sibling, write_curve_csv, write_curve_png};
+use crate::run::{
+    Score, Validation, read_curve_csv, save_policy, sibling, write_curve_csv, write_curve_png,
+};
 use crate::train_cli::{Algo, Args, Keep};
 use crate::trainer::{self, Algorithm, Learned, LoopConfig};
 use crate::{dqn, ql};
@@ -94,6 +96,22 @@ fn checkpoint(
 /// Trains as `args` say until done or `stop` (Ctrl-C), then writes the policy file, the
 /// learning curve and, with `--json`, the summary on stdout.
 pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
+    if let Some(csv) = &args.redraw_curve {
+        let rows = read_curve_csv(csv).map_err(TrainError::Output)?;
+        let png = csv.with_extension("png");
+        let algo = match args.algo {
+            Algo::Dqn => "dqn",
+            Algo::Ql => "ql",
+        };
+        write_curve_png(&png, algo, &rows).map_err(TrainError::Output)?;
+        eprintln!(
+            "drew {} ({} rows of {})",
+            png.display(),
+            rows.len(),
+            csv.display()
+        );
+        return Ok(());
+    }
     args.check()?;
     let out = args.out_path();
     let episodes = args.episodes()?;
@@ -313,7 +331,7 @@ impl Run<'_> {
         )
         .map_err(TrainError::Output)?;
         write_curve_csv(&curve_csv, &t.stats.rows).map_err(TrainError::Output)?;
-        write_curve_png(&curve_png, &t.stats.rows).map_err(TrainError::Output)?;
+        write_curve_png(&curve_png, A::NAME, &t.stats.rows).map_err(TrainError::Output)?;
         eprintln!(
             "{}wrote {} ({} episodes, {} env steps), curve {} and {}",
             if t.interrupted { "interrupted: " } else { "" },

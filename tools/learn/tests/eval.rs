@@ -40,7 +40,13 @@ fn ipc_and_in_process_evaluation_agree() {
         }
         assert_eq!(x.success_rate, y.success_rate);
     }
-    for f in ["report.md", "report.json", "club-room.png"] {
+    for f in [
+        "report.md",
+        "report.json",
+        "club-room.png",
+        "club-room.outcomes.png",
+        "club-room.path-ratio.png",
+    ] {
         assert!(dir.path().join("ipc").join(f).is_file(), "{f}");
     }
     let md = std::fs::read_to_string(dir.path().join("inproc/report.md")).unwrap();

@@ -203,6 +203,105 @@ pub fn picture(s: &Snapshot) -> Result<Picture, VizError> {
     Ok(pic)
 }
 
+/// The map as a figure: [`picture`] titled `title`, with map-frame metre axes and a legend
+/// of what it shows (the grid's shades always; the robot, its trajectories and the goal
+/// when the snapshot has them).
+pub fn figure(s: &Snapshot, title: &str) -> Result<viz::Rendered, VizError> {
+    use viz::{LegendEntry, Mark};
+    let pic = picture(s)?;
+    let grey = |v: u8| Rgba(v, v, v, 255);
+    let mut legend = vec![
+        LegendEntry::patch("unknown cell", grey(UNKNOWN_GREY)),
+        LegendEntry::new(
+            "free cell (p(occupied) < 0.2)",
+            Mark::Patch {
+                fill: Rgba(255, 255, 255, 255),
+                outline: Some(grey(UNKNOWN_GREY)),
+            },
+        ),
+        LegendEntry::patch("occupied cell (p > 0.8; greys between)", grey(0)),
+    ];
+    let pose = s.pose.filter(|p| p.x.is_finite() && p.y.is_finite());
+    if pose.is_some() {
+        legend.push(LegendEntry::new(
+            "robot at the pose estimate",
+            Mark::Patch {
+                fill: Rgba::BLUE.with_alpha(90),
+                outline: Some(Rgba::BLUE),
+            },
+        ));
+        if s.occupancy.is_some() {
+            legend.push(LegendEntry::line(
+                "trajectory, Priority 0 (clear)",
+                ramp(0.0),
+                3.0,
+            ));
+            legend.push(LegendEntry::line(
+                "trajectory, Priority 0.5",
+                ramp(0.5),
+                3.0,
+            ));
+            legend.push(LegendEntry::line(
+                "trajectory, Priority 1 (blocked)",
+                ramp(1.0),
+                3.0,
+            ));
+            legend.push(LegendEntry::line(
+                "wide band: Support, same colours",
+                ramp(0.0).with_alpha(70),
+                14.0,
+            ));
+        } else {
+            legend.push(LegendEntry::line(
+                "trajectory (no occupancy yet)",
+                ramp(f32::NAN),
+                3.0,
+            ));
+        }
+        if let Some(a) = s.action {
+            legend.push(LegendEntry::line(
+                format!("chosen: action {} (thicker)", a.index),
+                Rgba::BLACK,
+                5.0,
+            ));
+            if (0..ACTIONS).any(|i| a.is_masked(i)) {
+                legend.push(LegendEntry::dashed(
+                    "masked by the safety shield",
+                    Rgba::BLACK,
+                    3.0,
+                ));
+            }
+        }
+    }
+    if s.goal.is_some_and(|g| g.x.is_finite() && g.y.is_finite()) {
+        legend.push(LegendEntry::new(
+            "goal",
+            Mark::Disc {
+                fill: Rgba::RED.with_alpha(70),
+                outline: Some(Rgba::RED),
+            },
+        ));
+    }
+    let g = &s.grid;
+    let mut sub = format!(
+        "{} x {} cells of {:.2} m",
+        g.width, g.height, g.resolution_m
+    );
+    if let Some(p) = pose {
+        sub.push_str(&format!(
+            "; pose ({:.2}, {:.2}) m, heading {:.0} deg",
+            p.x,
+            p.y,
+            p.theta.to_degrees()
+        ));
+    }
+    viz::WorldFigure::new(&pic, title)
+        .subtitle(sub)
+        .axes_origin(g.origin_x, g.origin_y)
+        .legend(legend)
+        .render()
+}
+
 fn heading_char(theta: f64) -> char {
     let a = theta.rem_euclid(std::f64::consts::TAU);
     match ((a / std::f64::consts::FRAC_PI_4).round() as i64).rem_euclid(8) {

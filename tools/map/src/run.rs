@@ -23,14 +23,18 @@ use shared_types::Namespace;
 use crate::cli::Args;
 use crate::error::MapError;
 use crate::feed::Feed;
-use crate::{Snapshot, picture, text};
+use crate::{Snapshot, figure, text};
 
-/// What `floe map -o FILE --json` prints: the file, the picture's size, and what it shows.
-pub fn drawn_json(file: &Path, width_px: u32, height_px: u32, snap: &Snapshot) -> Value {
+/// What `floe map -o FILE --json` prints: the file, the figure's size, where the map begins
+/// in it (`map_at_px`, the grid's corner minus the 16 px margin), its legend, and what it
+/// shows.
+pub fn drawn_json(file: &Path, fig: &viz::Rendered, snap: &Snapshot) -> Value {
     json!({
         "file": file.display().to_string(),
-        "width_px": width_px,
-        "height_px": height_px,
+        "width_px": fig.width,
+        "height_px": fig.height,
+        "map_at_px": fig.picture_at.map(|(x, y)| [x, y]),
+        "legend": fig.legend,
         "grid": {"width": snap.grid.width, "height": snap.grid.height,
             "resolution_m": snap.grid.resolution_m,
             "origin_x": snap.grid.origin_x, "origin_y": snap.grid.origin_y},
@@ -62,7 +66,7 @@ pub fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, MapError> {
         );
     }
     if let Some(path) = &args.output {
-        write_png(&snap, path, args.json)?;
+        write_png(&snap, ns, path, args.json)?;
         return Ok(ExitCode::SUCCESS);
     }
     let color = args
@@ -92,17 +96,17 @@ pub fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, MapError> {
 }
 
 /// Draws `snap` into a PNG at `path`; says so on stderr, or as JSON on stdout with `json`.
-fn write_png(snap: &Snapshot, path: &Path, json: bool) -> Result<(), MapError> {
-    let pic = picture(snap)?;
-    pic.save_png(path)?;
+fn write_png(snap: &Snapshot, ns: Namespace, path: &Path, json: bool) -> Result<(), MapError> {
+    let fig = figure(snap, &format!("floe map: SLAM-lite's grid, namespace {ns}"))?;
+    fig.save(path)?;
     if json {
-        floe_topic::out_line(&drawn_json(path, pic.width_px(), pic.height_px(), snap).to_string());
+        floe_topic::out_line(&drawn_json(path, &fig, snap).to_string());
     } else {
         eprintln!(
             "floe map: wrote {} ({} x {} px)",
             path.display(),
-            pic.width_px(),
-            pic.height_px()
+            fig.width,
+            fig.height
         );
     }
     Ok(())
@@ -125,11 +129,20 @@ mod tests {
             index: 2,
             ..Action::default()
         });
-        let v = drawn_json(Path::new("a.png"), 10, 20, &snap);
+        let fig = viz::Rendered {
+            png: Vec::new(),
+            width: 10,
+            height: 20,
+            legend: vec!["goal".into()],
+            picture_at: Some((3, 4)),
+        };
+        let v = drawn_json(Path::new("a.png"), &fig, &snap);
         assert_eq!(
             (v["width_px"].as_u64(), v["height_px"].as_u64()),
             (Some(10), Some(20))
         );
+        assert_eq!(v["map_at_px"], serde_json::json!([3, 4]));
+        assert_eq!(v["legend"][0], "goal");
         assert_eq!(v["pose"]["x"], 1.0);
         assert_eq!(v["action"], 2);
         assert!(v["goal"].is_null());

@@ -102,12 +102,13 @@ impl Scene {
     }
 }
 
-/// Pixel of world point (x, y) in the picture (4 px a cell of 0.05 m, 16 px margin, y up).
-fn px(x: f64, y: f64) -> (u32, u32) {
+/// Pixel of world point (x, y) in the figure whose map begins at `at` (4 px a cell of
+/// 0.05 m, 16 px margin, y up).
+fn px(at: (u32, u32), x: f64, y: f64) -> (u32, u32) {
     let s = 80.0;
     (
-        (16.0 + (x + 6.4) * s) as u32,
-        (16.0 + (12.8 - (y + 6.4)) * s) as u32,
+        at.0 + (16.0 + (x + 6.4) * s) as u32,
+        at.1 + (16.0 + (12.8 - (y + 6.4)) * s) as u32,
     )
 }
 
@@ -121,11 +122,37 @@ fn map_draws_grid_robot_trajectories_and_goal() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(info["action"], 4);
-    assert_eq!(info["width_px"], 1056);
+    let map_at = (
+        info["map_at_px"][0].as_u64().unwrap() as u32,
+        info["map_at_px"][1].as_u64().unwrap() as u32,
+    );
+    // the 1056 px map (12.8 m at 80 px/m and its margins) fits beside its axes and legend
+    let (w, h) = (
+        info["width_px"].as_u64().unwrap() as u32,
+        info["height_px"].as_u64().unwrap() as u32,
+    );
+    assert!(map_at.0 + 1056 < w && map_at.1 + 1056 < h, "{info}");
+    let legend: Vec<&str> = info["legend"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
+    for entry in [
+        "unknown cell",
+        "robot at the pose estimate",
+        "trajectory, Priority 1 (blocked)",
+        "chosen: action 4 (thicker)",
+        "masked by the safety shield",
+        "goal",
+    ] {
+        assert!(legend.contains(&entry), "{entry} not in {legend:?}");
+    }
 
     let pic = tiny_skia::Pixmap::load_png(&png).unwrap();
+    assert_eq!((pic.width(), pic.height()), (w, h));
     let at = |x: f64, y: f64| {
-        let (u, v) = px(x, y);
+        let (u, v) = px(map_at, x, y);
         let c = pic.pixel(u, v).unwrap().demultiply();
         (c.red(), c.green(), c.blue())
     };

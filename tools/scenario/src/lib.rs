@@ -152,12 +152,45 @@ pub fn show(
     with_path: bool,
 ) -> Result<CheckReport, CheckError> {
     let s = Scenario::load(name_or_path)?;
-    let mut pic = viz::Picture::of_scenario(&s, 80.0);
-    if with_path && let Some(p) = shortest_path(&s) {
-        pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.5);
-    }
-    pic.save_png(out)?;
+    picture(&s, with_path)?.save(out)?;
     Ok(report(&s))
+}
+
+/// The scenario's picture: titled with its name and size, the shortest path dashed green
+/// (unless `with_path` is false), metre axes and a legend.
+pub fn picture(s: &Scenario, with_path: bool) -> Result<viz::Rendered, viz::VizError> {
+    let mut pic = viz::Picture::of_scenario(s, 80.0);
+    let mut legend = Vec::new();
+    let path = shortest_path(s);
+    if with_path && let Some(p) = &path {
+        pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.5);
+        legend.push(viz::LegendEntry::dashed(
+            format!("shortest feasible path ({:.2} m)", p.length_m),
+            viz::Rgba::GREEN,
+            2.5,
+        ));
+    }
+    legend.extend(viz::scenario_legend(s));
+    let route = match &path {
+        Some(p) => format!("shortest feasible path {:.2} m", p.length_m),
+        None => "no feasible path from start to goal".into(),
+    };
+    viz::WorldFigure::new(
+        &pic,
+        format!("scenario {}: {:.1} m x {:.1} m", s.name, s.width, s.height),
+    )
+    .subtitle(format!(
+        "start ({:.2}, {:.2}) -> goal ({:.2}, {:.2}), straight line {:.2} m, {route}; {} walking {}",
+        s.start.x,
+        s.start.y,
+        s.goal.x,
+        s.goal.y,
+        s.straight_line_m(),
+        s.people.len(),
+        if s.people.len() == 1 { "person" } else { "people" }
+    ))
+    .legend(legend)
+    .render()
 }
 
 /// The TOML text of a built-in scenario, to copy and edit.
@@ -177,6 +210,29 @@ pub fn print(name: &str) -> Result<&'static str, ScenarioError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_picture_is_titled_and_names_what_it_draws() {
+        let s = Scenario::load("hallway-payload").unwrap();
+        let r = picture(&s, true).unwrap();
+        assert_eq!(viz::png_size(&r.png), Some((r.width, r.height)));
+        assert!(
+            r.legend[0].starts_with("shortest feasible path ("),
+            "{:?}",
+            r.legend
+        );
+        assert!(
+            r.legend.contains(&"box (cargo)".to_string()),
+            "{:?}",
+            r.legend
+        );
+        let bare = picture(&s, false).unwrap();
+        assert!(
+            !bare.legend.iter().any(|l| l.starts_with("shortest")),
+            "{:?}",
+            bare.legend
+        );
+    }
 
     #[test]
     fn every_builtin_checks() {
