@@ -52,6 +52,7 @@ pub mod grid;
 pub mod header;
 pub mod pairing;
 pub mod people;
+pub mod pod;
 pub mod policy;
 pub mod port;
 pub mod pose;
@@ -66,6 +67,7 @@ pub use episode::{EpisodeState, EpisodeStatus, UnknownEpisodeState};
 pub use grid::{GRID_CELLS, GRID_H, GRID_W, LOG_ODDS_UNKNOWN, OccupancyGrid};
 pub use header::{Header, monotonic_ns};
 pub use people::{MAX_PEOPLE, People, Person};
+pub use pod::Pod;
 pub use policy::{ACTIONS, Action, TrajectoryOccupancy};
 pub use port::{
     Claim, ClaimError, CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode,

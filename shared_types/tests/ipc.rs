@@ -453,6 +453,30 @@ fn large_sample_is_written_through_the_loan() {
     assert!(sub.receive().unwrap().is_none());
 }
 
+#[test]
+fn a_large_sample_overwritten_in_place_arrives_whole() {
+    let ns = unique_ns("overwrite");
+    let node = node(ns);
+    let sub = node.subscriber::<OccupancyGrid>().unwrap();
+    let publisher = node.publisher::<OccupancyGrid>().unwrap();
+    let mut map = OccupancyGrid::new_boxed();
+    for k in 1..=3u64 {
+        map.fill(k);
+        publisher.publish_overwrite(|g| *g = *map).unwrap();
+        let got = sub.receive().unwrap().unwrap();
+        assert_eq!(got.header.seq, k, "the send numbers it");
+        assert_eq!(got.header.stamp_ns, map.header.stamp_ns);
+        assert_eq!(got.cells[..], map.cells[..], "round {k}");
+        assert_eq!(got.origin_x, map.origin_x);
+    }
+    // a fill that writes one cell keeps what the loan held: zeros or an earlier grid, never
+    // anything else (every byte pattern of a grid is a grid)
+    publisher.publish_overwrite(|g| g.cells[7] = 9).unwrap();
+    let got = sub.receive().unwrap().unwrap();
+    assert_eq!(got.cells[7], 9);
+    assert_eq!(got.header.seq, 4);
+}
+
 /// The scan's layout under an older version of its type name (same size).
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, PlacementDefault)]

@@ -103,7 +103,7 @@ fn run(args: &Args, shutdown: &Shutdown, stats: &mut LoopStats) -> anyhow::Resul
         occ_out.publish(&out.occupancy)?;
         slam.finish();
         if steps.is_multiple_of(args.grid_every) {
-            grid_out.publish_with(|g| slam.write_grid(g))?;
+            grid_out.publish_overwrite(|g| slam.write_grid(g))?;
         }
         Ok(())
     };

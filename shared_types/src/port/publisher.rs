@@ -142,6 +142,22 @@ impl<T: TopicSample> Publisher<T> {
         sample.send()
     }
 
+    /// Loans a sample and lets `fill` overwrite it in place, without zeroing it first, sends
+    /// it and wakes the listeners. `fill` sees the loan's old bytes (zeros, or an earlier
+    /// sample's) and must write every field: the way to send a large sample written whole
+    /// (the 64 KiB grid), one write of its bytes instead of two.
+    pub fn publish_overwrite<F: FnOnce(&mut T)>(&self, fill: F) -> Result<usize, SendError>
+    where
+        T: crate::Pod,
+    {
+        // SAFETY: every byte pattern is a valid `T` (`Pod`), and the loan's bytes are
+        // initialised: its shared memory was zero-filled by the operating system when mapped
+        // or holds an earlier sample of `T` (no padding), never bytes Rust left uninitialised.
+        let mut sample = unsafe { self.loan()?.assume_init() };
+        fill(&mut sample);
+        sample.send()
+    }
+
     /// Copies `value` into a loan, sends it and wakes the listeners.
     pub fn publish(&self, value: &T) -> Result<usize, SendError> {
         self.loan()?.write(value).send()

@@ -9,7 +9,9 @@
 //! number, as iceoryx2's own benchmark does.
 //!
 //! - `floe`: `shared_types::FloeNode` ports exactly as the floe processes use them:
-//!   `Publisher::publish_with` (loan, zero, fill, send, notify) and `Subscriber::receive`
+//!   `Publisher::publish_with` (loan, zero, fill, send, notify) for the scans and
+//!   `Publisher::publish_overwrite` (no zeroing: how SLAM-lite sends its grid) for the grid,
+//!   and `Subscriber::receive`
 //!   woken by `shared_types::Waiter` (event: the topic's listener; poll: yield between polls).
 //!   Ping on topic `scan` (or `grid`) of one namespace, pong on the same topic of another.
 //! - `iceoryx2`: the same sample types and QoS through iceoryx2 directly: `loan_uninit`,
@@ -39,8 +41,8 @@ use shared_types::iceoryx2::prelude::{
     ZeroCopySend, set_log_level,
 };
 use shared_types::{
-    FloeNode, Header, Ipc, LaserScan, Namespace, OccupancyGrid, Publisher, ServicePath, Subscriber,
-    Topic, TopicSample, floe_config, qos,
+    FloeNode, Header, Ipc, LaserScan, Namespace, OccupancyGrid, Pod, Publisher, ServicePath,
+    Subscriber, Topic, TopicSample, floe_config, qos,
 };
 use shared_types::{WaitMode, Waiter};
 
@@ -194,21 +196,12 @@ impl TopicSample for Scan24 {
     }
 }
 
-/// A sample that is plain bytes.
-///
-/// # Safety
-///
-/// Every byte pattern must be a valid value (only integers, floats and arrays of them), the
-/// type must have no padding, its size must be a multiple of 8 and its alignment at least 8.
-pub unsafe trait Pod: TopicSample {}
-
 // SAFETY: headers (u64), f32 and arrays of f32, no padding (232 = 24 + 16 + 192), align 8.
 unsafe impl Pod for Scan24 {}
-// SAFETY: header, four f32 and 360 f32 (1480 bytes, asserted in shared_types), align 8.
-unsafe impl Pod for LaserScan {}
-// SAFETY: header, u32/f32/u32 fields, two f64 and i8 cells: 56 + 65536 bytes without
-// padding (asserted in shared_types), align 8.
-unsafe impl Pod for OccupancyGrid {}
+
+/// Samples at least this large go out through `Publisher::publish_overwrite`, as SLAM-lite
+/// sends its grid; smaller ones through `publish_with`, as the other processes send theirs.
+pub const OVERWRITE_FROM_BYTES: usize = 4096;
 
 /// Writes every byte of `*p` (the round number's low byte) and the round number into the
 /// header's `stamp_ns`: the payload written once.
@@ -224,7 +217,8 @@ fn fill_in_place<T: Pod>(p: *mut T, round: u64) {
 /// Reads every byte of `v` (as 64-bit words).
 fn checksum<T: Pod>(v: &T) -> u64 {
     const { assert!(size_of::<T>().is_multiple_of(8) && align_of::<T>() >= 8) };
-    // SAFETY: `T` is `Pod`: no padding, size a multiple of 8, aligned for u64; the slice
+    // SAFETY: `T` is `Pod` (no padding, any bytes valid), its size a multiple of 8 and its
+    // alignment at least 8 (asserted above), so it reads as u64 words; the slice
     // covers exactly the bytes of `*v`, which live as long as the borrow.
     let words =
         unsafe { core::slice::from_raw_parts((v as *const T).cast::<u64>(), size_of::<T>() / 8) };
@@ -288,10 +282,15 @@ fn floe_end<T: Pod>(rx: ServicePath, tx: ServicePath, mode: Mode, read: bool) ->
 
 impl<T: Pod> Endpoint for FloeEnd<T> {
     fn send(&mut self, round: u64) -> Res<()> {
-        self.tx
-            .publish_with(|s| fill_in_place(s as *mut T, round))
-            .map(|_| ())
-            .map_err(|e| e.to_string())
+        // As the processes send: the 64 KiB grid overwritten in place, smaller samples zeroed
+        // and then filled.
+        let sent = if size_of::<T>() >= OVERWRITE_FROM_BYTES {
+            self.tx
+                .publish_overwrite(|s| fill_in_place(s as *mut T, round))
+        } else {
+            self.tx.publish_with(|s| fill_in_place(s as *mut T, round))
+        };
+        sent.map(|_| ()).map_err(|e| e.to_string())
     }
 
     fn recv(&mut self, until: Instant, stop: &Shutdown) -> Res<Option<u64>> {

@@ -3,12 +3,15 @@
 //! view.
 //!
 //! ```
-//! use floe_map::Snapshot;
+//! use floe_map::{Snapshot, figure};
 //! use floe_map::run::drawn_json;
 //! use shared_types::OccupancyGrid;
-//! let snap = Snapshot::new(OccupancyGrid::new_boxed());
-//! let v = drawn_json("map.png".as_ref(), 640, 480, &snap);
+//! let mut snap = Snapshot::new(OccupancyGrid::new_boxed());
+//! snap.grid.set_geometry(0.05, -6.4, -6.4);
+//! let fig = figure(&snap, "floe map").unwrap();
+//! let v = drawn_json("map.png".as_ref(), &fig, &snap);
 //! assert_eq!((v["file"].as_str(), v["pose"].is_null()), (Some("map.png"), true));
+//! assert_eq!(v["legend"][0], "unknown cell");
 //! ```
 
 use std::io::IsTerminal;
