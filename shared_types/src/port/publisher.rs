@@ -151,8 +151,9 @@ impl<T: TopicSample> Publisher<T> {
         T: crate::Pod,
     {
         // SAFETY: every byte pattern is a valid `T` (`Pod`), and the loan's bytes are
-        // initialised: its shared memory was zero-filled by the operating system when mapped
-        // or holds an earlier sample of `T` (no padding), never bytes Rust left uninitialised.
+        // initialised: iceoryx2 zero-fills a data segment when it creates it (and the
+        // operating system maps shared memory zeroed), and afterwards a chunk holds an
+        // earlier sample of `T`, which has no padding: never bytes Rust left uninitialised.
         let mut sample = unsafe { self.loan()?.assume_init() };
         fill(&mut sample);
         sample.send()

@@ -110,9 +110,12 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
     BarChart {
         title: "Lockstep through the four processes: ticks per second".into(),
         subtitle: Some(format!(
-            "{} with policy {}, median of the runs; {}",
+            "{} with policy {}, the median of {} runs per mode; {}",
             p.scenario,
             p.policy,
+            p.lockstep_event
+                .as_ref()
+                .map_or(0, |l| l.runs_ticks_per_s.len()),
             machine(r)
         )),
         categories: vec!["event-driven".into(), "busy-poll".into()],
@@ -175,7 +178,13 @@ mod tests {
         }
         assert_eq!(
             drawn[0].1.legend,
-            ["busy-poll", "event-driven (woken)", "p50", "p99", "p99.9"]
+            [
+                "busy-poll",
+                "event-driven (woken)",
+                "p50 (dot)",
+                "p99 (tick)",
+                "p99.9 (ring; a line joins p50 to p99.9)"
+            ]
         );
         assert_eq!(
             drawn[1].1.legend,

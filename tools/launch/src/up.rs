@@ -234,14 +234,17 @@ pub fn draw(
     out: &Path,
 ) -> Result<viz::Rendered, viz::VizError> {
     let mut pic = viz::Picture::of_scenario(s, 80.0);
-    let mut legend = vec![viz::LegendEntry::line(
-        format!(
-            "trajectory ({}, {:.2} m)",
-            summary.policy, summary.path_length_m
-        ),
-        viz::Rgba::BLUE,
-        3.0,
-    )];
+    let mut legend = Vec::new();
+    if trajectory.len() >= 2 {
+        legend.push(viz::LegendEntry::line(
+            format!(
+                "trajectory ({}, {:.2} m)",
+                summary.policy, summary.path_length_m
+            ),
+            viz::Rgba::BLUE,
+            3.0,
+        ));
+    }
     if let Some(p) = sim::path::shortest_path(s) {
         pic.dashed_path(&p.points, viz::Rgba::GREEN, 2.0);
         legend.push(viz::LegendEntry::dashed(

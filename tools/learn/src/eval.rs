@@ -530,7 +530,7 @@ fn seed_span(first: u64, n: usize) -> String {
     match n {
         0 => "none".into(),
         1 => first.to_string(),
-        _ => format!("{first}..{}", first + n as u64 - 1),
+        _ => format!("{first}..{}", first.wrapping_add(n as u64 - 1)),
     }
 }
 
@@ -585,6 +585,9 @@ pub fn trajectory_picture(
     let mut legend = Vec::new();
     let mut first_seed = cfg.seed;
     let mut drawn = 0;
+    let mut collisions = 0;
+    // Faint enough to tell ten paths apart, strong enough to see on the floor.
+    const FAINT: u8 = 110;
     for (i, r) in rows.iter().enumerate() {
         let c = series_color(i);
         let same_world: Vec<&EpisodeResult> = r
@@ -594,10 +597,19 @@ pub fn trajectory_picture(
             .take(10)
             .collect();
         for e in same_world.iter().skip(1) {
-            pic.path(&e.trajectory, c.with_alpha(70), 1.5);
+            pic.path(&e.trajectory, c.with_alpha(FAINT), 1.5);
         }
         if let Some(e) = same_world.first() {
             pic.path(&e.trajectory, c, 3.0);
+        }
+        for (k, e) in same_world.iter().enumerate() {
+            if let (Some(end), "collision") = (e.trajectory.last(), e.outcome.as_str()) {
+                let (size, width) = if k == 0 { (0.4, 3.0) } else { (0.28, 2.0) };
+                pic.cross(*end, size, c, width);
+                collisions += 1;
+            }
+        }
+        if let Some(e) = same_world.first() {
             first_seed = e.seed;
             drawn = drawn.max(same_world.len());
             legend.push(viz::LegendEntry::line(
@@ -616,10 +628,18 @@ pub fn trajectory_picture(
                     seed_span(same_world[1].seed, faint.len()),
                     faint.len()
                 ),
-                c.with_alpha(70),
+                c.with_alpha(FAINT),
                 1.5,
             ));
         }
+    }
+    if collisions > 0 {
+        legend.push(viz::LegendEntry::new(
+            "where an episode collided",
+            viz::Mark::Cross {
+                color: viz::Rgba::BLACK,
+            },
+        ));
     }
     if let Some(p) = sim::path::shortest_path(&scenario) {
         pic.dashed_path(&p.points, viz::Rgba::GREY, 1.5);
@@ -679,7 +699,7 @@ pub fn outcome_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, String>
         y_desc: "episodes (%)".into(),
         y_range: 0.0..110.0,
         references: Vec::new(),
-        value_label: |v| format!("{v:.0}"),
+        value_label: |v| format!("{v:.0} %"),
         size: (160 + 150 * rows.len() as u32, 360),
     }
     .render()
@@ -710,6 +730,7 @@ pub fn path_ratio_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, Stri
             .map(|(i, r)| (r.policy.clone(), series_color(i)))
             .collect(),
         samples,
+        samples_are: "successful episodes".into(),
         y_desc: "path ratio".into(),
         references: vec![viz::chart::Reference {
             label: "1 = the shortest feasible path".into(),

@@ -296,6 +296,15 @@ pub fn read_curve_csv(path: &Path) -> Result<Vec<CurveRow>, String> {
                 .filter(|x| x.is_finite())
                 .ok_or_else(|| bad(name, v))
         };
+        // Returns within +-1e9 and rates within [0, 1], as f32 (what the curve holds): a value
+        // out of range is the file's fault, not the picture's.
+        let single = |i: usize, name: &str, lo: f32, hi: f32| -> Result<f32, String> {
+            let v = at(i, name)?;
+            v.parse::<f32>()
+                .ok()
+                .filter(|x| x.is_finite() && (lo..=hi).contains(x))
+                .ok_or_else(|| bad(name, v))
+        };
         let outcome = match at(outcome, "outcome")? {
             "goal" => Outcome::Goal,
             "collision" => Outcome::Collision,
@@ -309,7 +318,7 @@ pub fn read_curve_csv(path: &Path) -> Result<Vec<CurveRow>, String> {
                 success_rate: v
                     .parse::<f32>()
                     .ok()
-                    .filter(|x| x.is_finite())
+                    .filter(|x| (0.0..=1.0).contains(x))
                     .ok_or_else(|| bad("validation_success", v))?,
                 path_ratio: vratio
                     .and_then(|i| fields.get(i))
@@ -323,10 +332,10 @@ pub fn read_curve_csv(path: &Path) -> Result<Vec<CurveRow>, String> {
             scenario: at(scenario, "scenario")?.to_string(),
             outcome,
             steps: int(steps, "steps")?,
-            episode_return: real(ret, "return")? as f32,
-            epsilon: real(eps, "epsilon")? as f32,
-            mean_return_100: real(mean, "mean_return_100")? as f32,
-            success_rate_100: real(success, "success_rate_100")? as f32,
+            episode_return: single(ret, "return", -1e9, 1e9)?,
+            epsilon: single(eps, "epsilon", 0.0, 1.0)?,
+            mean_return_100: single(mean, "mean_return_100", -1e9, 1e9)?,
+            success_rate_100: single(success, "success_rate_100", 0.0, 1.0)?,
             env_steps: int(env_steps, "env_steps")?,
             updates: int(updates, "updates")?,
             wall_s: real(wall, "wall_s")?,
@@ -348,7 +357,7 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), String> {
 /// The learning curve as a chart: episodes on x; the top panel the success rate over the
 /// last 100 episodes, epsilon and the validation results (0 to 1), the bottom panel the
 /// mean return over the last 100 episodes.
-pub fn curve_chart(algo: &str, rows: &[CurveRow]) -> viz::chart::LineChart {
+pub fn curve_chart(algo: &str, seed: Option<u64>, rows: &[CurveRow]) -> viz::chart::LineChart {
     use viz::chart::{LineChart, Panel, Series};
     // At most about 2000 points a series: a long run's curve stays light.
     let step = (rows.len() / 2000).max(1);
@@ -368,14 +377,17 @@ pub fn curve_chart(algo: &str, rows: &[CurveRow]) -> viz::chart::LineChart {
         .collect();
     let last = rows.last();
     let episodes = last.map_or(0, |r| r.episode);
+    // In f64: f32 returns near its limits would overflow the padding.
     let (lo, hi) = rows
         .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), r| {
-            (a.min(r.mean_return_100), b.max(r.mean_return_100))
+        .map(|r| f64::from(r.mean_return_100))
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
         });
     let (lo, hi) = if lo.is_finite() {
         let pad = ((hi - lo) * 0.08).max(1.0);
-        (f64::from(lo - pad), f64::from(hi + pad))
+        (lo - pad, hi + pad)
     } else {
         (-1.0, 1.0)
     };
@@ -399,7 +411,12 @@ pub fn curve_chart(algo: &str, rows: &[CurveRow]) -> viz::chart::LineChart {
         validation,
     ));
     LineChart {
-        title: format!("{} learning curve: {episodes} episodes", algo.to_uppercase()),
+        title: format!(
+            "{} learning curve{}: {} episodes",
+            algo.to_uppercase(),
+            seed.map_or(String::new(), |s| format!(", training seed {s}")),
+            viz::chart::number(episodes as f64)
+        ),
         subtitle: last.map(|r| {
             let mut mix: Vec<&str> = Vec::new();
             for r in rows {
@@ -444,9 +461,10 @@ pub fn curve_chart(algo: &str, rows: &[CurveRow]) -> viz::chart::LineChart {
 pub fn write_curve_png(
     path: &Path,
     algo: &str,
+    seed: Option<u64>,
     rows: &[CurveRow],
 ) -> Result<viz::Rendered, String> {
-    let r = curve_chart(algo, rows)
+    let r = curve_chart(algo, seed, rows)
         .render()
         .map_err(|e| e.to_string())?;
     r.save(path).map_err(|e| e.to_string())?;
@@ -691,7 +709,7 @@ mod tests {
     fn the_curve_has_labelled_panels_a_legend_and_its_size() {
         let dir = tempfile::tempdir().unwrap();
         let png = dir.path().join("x.curve.png");
-        let r = write_curve_png(&png, "dqn", &rows()).unwrap();
+        let r = write_curve_png(&png, "dqn", Some(3), &rows()).unwrap();
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(viz::png_size(&bytes), Some((r.width, r.height)));
         assert!(
@@ -709,8 +727,11 @@ mod tests {
                 "mean return, last 100 episodes",
             ]
         );
-        let chart = curve_chart("dqn", &rows());
-        assert_eq!(chart.title, "DQN learning curve: 250 episodes");
+        let chart = curve_chart("dqn", Some(3), &rows());
+        assert_eq!(
+            chart.title,
+            "DQN learning curve, training seed 3: 250 episodes"
+        );
         assert_eq!(
             chart.panels[0].series[2].points.len(),
             2,
@@ -719,7 +740,7 @@ mod tests {
         // without validations the legend does not list them
         let mut bare = rows();
         bare.iter_mut().for_each(|r| r.validation = None);
-        let legend: Vec<String> = curve_chart("ql", &bare)
+        let legend: Vec<String> = curve_chart("ql", None, &bare)
             .legend()
             .into_iter()
             .map(|e| e.label)

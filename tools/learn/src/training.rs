@@ -103,7 +103,7 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
             Algo::Dqn => "dqn",
             Algo::Ql => "ql",
         };
-        write_curve_png(&png, algo, &rows).map_err(TrainError::Output)?;
+        write_curve_png(&png, algo, None, &rows).map_err(TrainError::Output)?;
         eprintln!(
             "drew {} ({} rows of {})",
             png.display(),
@@ -331,7 +331,8 @@ impl Run<'_> {
         )
         .map_err(TrainError::Output)?;
         write_curve_csv(&curve_csv, &t.stats.rows).map_err(TrainError::Output)?;
-        write_curve_png(&curve_png, A::NAME, &t.stats.rows).map_err(TrainError::Output)?;
+        write_curve_png(&curve_png, A::NAME, Some(args.seed), &t.stats.rows)
+            .map_err(TrainError::Output)?;
         eprintln!(
             "{}wrote {} ({} episodes, {} env steps), curve {} and {}",
             if t.interrupted { "interrupted: " } else { "" },

@@ -257,17 +257,22 @@ pub fn figure(s: &Snapshot, title: &str) -> Result<viz::Rendered, VizError> {
                 ramp(f32::NAN),
                 3.0,
             ));
+            legend.push(LegendEntry::line(
+                "wide band: Support (none yet)",
+                ramp(f32::NAN).with_alpha(70),
+                14.0,
+            ));
         }
         if let Some(a) = s.action {
             legend.push(LegendEntry::line(
-                format!("chosen: action {} (thicker)", a.index),
-                Rgba::BLACK,
+                format!("chosen: action {} (thicker line)", a.index),
+                Rgba::GREY,
                 5.0,
             ));
             if (0..ACTIONS).any(|i| a.is_masked(i)) {
                 legend.push(LegendEntry::dashed(
-                    "masked by the safety shield",
-                    Rgba::BLACK,
+                    "masked by the safety shield (dashed)",
+                    Rgba::GREY,
                     3.0,
                 ));
             }

@@ -142,8 +142,8 @@ fn map_draws_grid_robot_trajectories_and_goal() {
         "unknown cell",
         "robot at the pose estimate",
         "trajectory, Priority 1 (blocked)",
-        "chosen: action 4 (thicker)",
-        "masked by the safety shield",
+        "chosen: action 4 (thicker line)",
+        "masked by the safety shield (dashed)",
         "goal",
     ] {
         assert!(legend.contains(&entry), "{entry} not in {legend:?}");

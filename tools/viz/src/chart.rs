@@ -139,6 +139,28 @@ fn px((x, y): (i32, i32)) -> (f32, f32) {
     (x as f32, y as f32)
 }
 
+/// `r` if both ends are finite and ordered, widened if empty; an error for a range plotters
+/// cannot lay out (a non-finite end never reaches it: its tick search would not end).
+pub(crate) fn checked(r: &Range<f64>, what: &str) -> Result<Range<f64>, VizError> {
+    if !(r.start.is_finite() && r.end.is_finite()) || r.start > r.end {
+        return Err(VizError::Draw(format!(
+            "the {what} range {}..{} cannot be drawn",
+            r.start, r.end
+        )));
+    }
+    if r.end - r.start < 1e-9 * r.start.abs().max(1.0) {
+        let pad = 0.5 * r.start.abs().max(1.0);
+        return Ok((r.start - pad)..(r.end + pad));
+    }
+    Ok(r.clone())
+}
+
+/// `p` moved into the ranges (a value outside a panel is drawn at its edge, never over the
+/// title or the legend).
+fn clamp_to(p: (f64, f64), x: &Range<f64>, y: &Range<f64>) -> (f64, f64) {
+    (p.0.clamp(x.start, x.end), p.1.clamp(y.start, y.end))
+}
+
 /// One panel of a [`LineChart`]: its own y axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
@@ -174,6 +196,12 @@ impl LineChart {
         let (pw, ph) = self.panel_size;
         let n = self.panels.len().max(1) as u32;
         let inks = RefCell::new(Vec::new());
+        let x_range = checked(&self.x_range, "x")?;
+        let y_ranges = self
+            .panels
+            .iter()
+            .map(|p| checked(&p.y_range, &p.y_desc))
+            .collect::<Result<Vec<_>, _>>()?;
         compose(
             &self.title,
             self.subtitle.as_deref(),
@@ -181,13 +209,13 @@ impl LineChart {
             &self.legend(),
             |area| {
                 let parts = area.split_evenly((n as usize, 1));
-                for (panel, part) in self.panels.iter().zip(&parts) {
+                for ((panel, part), y_range) in self.panels.iter().zip(&parts).zip(&y_ranges) {
                     let mut chart = ChartBuilder::on(part)
                         .margin_right(8)
                         .margin_top(8)
                         .x_label_area_size(AXIS_BOTTOM)
                         .y_label_area_size(AXIS_LEFT)
-                        .build_cartesian_2d(self.x_range.clone(), panel.y_range.clone())
+                        .build_cartesian_2d(x_range.clone(), y_range.clone())
                         .map_err(draw_err)?;
                     mesh(&mut chart, &self.x_desc, &panel.y_desc)?;
                     for s in &panel.series {
@@ -195,7 +223,7 @@ impl LineChart {
                             .points
                             .iter()
                             .filter(|p| p.0.is_finite() && p.1.is_finite())
-                            .map(|p| px(chart.backend_coord(p)))
+                            .map(|p| px(chart.backend_coord(&clamp_to(*p, &x_range, y_range))))
                             .collect();
                         let mut inks = inks.borrow_mut();
                         match s.style {
@@ -303,6 +331,7 @@ impl BarChart {
     pub fn render(&self) -> Result<Rendered, VizError> {
         let inks = RefCell::new(Vec::new());
         let n = self.categories.len().max(1);
+        let y_range = checked(&self.y_range, &self.y_desc)?;
         compose(
             &self.title,
             self.subtitle.as_deref(),
@@ -314,7 +343,7 @@ impl BarChart {
                     .margin_top(8)
                     .x_label_area_size(AXIS_BOTTOM)
                     .y_label_area_size(AXIS_LEFT)
-                    .build_cartesian_2d(-0.5..(n as f64 - 0.5), self.y_range.clone())
+                    .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_range.clone())
                     .map_err(draw_err)?;
                 chart
                     .configure_mesh()
@@ -330,14 +359,14 @@ impl BarChart {
                     .map_err(draw_err)?;
                 let g = self.groups.len().max(1) as f64;
                 let width = 0.8 / g;
-                let y0 = self.y_range.start;
+                let y0 = y_range.start;
                 for (gi, ((_, color), values)) in self.groups.iter().zip(&self.values).enumerate() {
                     for (ci, v) in values.iter().enumerate() {
                         let Some(v) = v.filter(|v| v.is_finite()) else {
                             continue;
                         };
                         let x0 = ci as f64 - 0.4 + gi as f64 * width;
-                        let top = v.clamp(y0, self.y_range.end);
+                        let top = v.clamp(y0, y_range.end);
                         chart
                             .draw_series(std::iter::once(Rectangle::new(
                                 [(x0 + 0.01, y0), (x0 + width - 0.01, top)],
@@ -441,6 +470,8 @@ pub struct BoxChart {
     /// The categories' names and colours.
     pub categories: Vec<(String, Rgba)>,
     pub samples: Vec<Vec<f64>>,
+    /// What a sample is, for the legend: "dqn (95 successful episodes)".
+    pub samples_are: String,
     pub y_desc: String,
     pub references: Vec<Reference>,
     pub size: (u32, u32),
@@ -455,8 +486,9 @@ impl BoxChart {
             .zip(&self.samples)
             .filter(|(_, s)| BoxStats::of(s).is_some())
             .map(|((name, c), s)| {
+                let n = s.iter().filter(|x| x.is_finite()).count();
                 LegendEntry::new(
-                    format!("{name} ({} episodes)", s.len()),
+                    format!("{name} ({n} {})", self.samples_are),
                     Mark::Disc {
                         fill: c.with_alpha(150),
                         outline: None,
@@ -464,18 +496,21 @@ impl BoxChart {
                 )
             })
             .collect();
-        v.push(LegendEntry::new(
-            "box: quartiles, line: median",
-            Mark::Patch {
-                fill: Rgba(255, 255, 255, 255),
-                outline: Some(Rgba::BLACK),
-            },
-        ));
-        v.push(LegendEntry::line(
-            "whiskers: within 1.5 IQR",
-            Rgba::BLACK,
-            1.0,
-        ));
+        // The box's reading, when there is a box to read.
+        if !v.is_empty() {
+            v.push(LegendEntry::new(
+                "box: quartiles, line: median",
+                Mark::Patch {
+                    fill: Rgba(255, 255, 255, 255),
+                    outline: Some(Rgba::BLACK),
+                },
+            ));
+            v.push(LegendEntry::line(
+                "whiskers: within 1.5 IQR",
+                Rgba::BLACK,
+                1.0,
+            ));
+        }
         v.extend(
             self.references
                 .iter()
@@ -633,19 +668,20 @@ impl PercentileChart {
             .iter()
             .map(|(name, c)| LegendEntry::patch(name, *c))
             .collect();
+        // The marks' shapes, in grey: each is drawn in its series' colour.
         v.push(LegendEntry::new(
-            "p50",
+            "p50 (dot)",
             Mark::Disc {
-                fill: Rgba::BLACK,
+                fill: Rgba::GREY,
                 outline: None,
             },
         ));
-        v.push(LegendEntry::line("p99", Rgba::BLACK, 3.0));
+        v.push(LegendEntry::line("p99 (tick)", Rgba::GREY, 3.0));
         v.push(LegendEntry::new(
-            "p99.9",
+            "p99.9 (ring; a line joins p50 to p99.9)",
             Mark::Disc {
                 fill: RING,
-                outline: Some(Rgba::BLACK),
+                outline: Some(Rgba::GREY),
             },
         ));
         v
@@ -806,6 +842,7 @@ mod tests {
             subtitle: None,
             categories: vec![("dqn".into(), Rgba::BLUE), ("dwa".into(), Rgba::GREEN)],
             samples: vec![vec![1.1, 1.2, 1.05], vec![]],
+            samples_are: "episodes".into(),
             y_desc: "path ratio".into(),
             references: vec![],
             size: (400, 300),
@@ -830,7 +867,15 @@ mod tests {
         };
         let r = lat.render().unwrap();
         assert_eq!(crate::png_size(&r.png), Some((r.width, r.height)));
-        assert_eq!(r.legend, ["poll", "p50", "p99", "p99.9"]);
+        assert_eq!(
+            r.legend,
+            [
+                "poll",
+                "p50 (dot)",
+                "p99 (tick)",
+                "p99.9 (ring; a line joins p50 to p99.9)"
+            ]
+        );
         if let Some(dir) = std::env::var_os("VIZ_LOOK") {
             let dir = std::path::Path::new(&dir);
             bars.render().unwrap().save(&dir.join("bars.png")).unwrap();

@@ -15,6 +15,8 @@ pub enum Mark {
     Disc { fill: Rgba, outline: Option<Rgba> },
     /// A filled square (an obstacle, a footprint, a grid shade, a bar).
     Patch { fill: Rgba, outline: Option<Rgba> },
+    /// A cross (where an episode collided).
+    Cross { color: Rgba },
 }
 
 /// One line of a legend.
@@ -101,6 +103,16 @@ pub(crate) fn draw_mark(pixmap: &mut Pixmap, mark: &Mark, (x, y): (u32, u32)) {
         Mark::Line(style) => paint::polyline(pixmap, &[(x + 2.0, mid), (x + w - 2.0, mid)], style),
         Mark::Disc { fill, outline } => {
             paint::disc(pixmap, (x + w * 0.5, mid), 7.0, *fill, *outline)
+        }
+        Mark::Cross { color } => {
+            let style = LineStyle {
+                color: *color,
+                width_px: 2.5,
+                dashed: false,
+            };
+            let (cx, r) = (x + w * 0.5, 6.0);
+            paint::polyline(pixmap, &[(cx - r, mid - r), (cx + r, mid + r)], &style);
+            paint::polyline(pixmap, &[(cx - r, mid + r), (cx + r, mid - r)], &style);
         }
         Mark::Patch { fill, outline } => {
             let (l, r, t, b) = (x + 7.0, x + w - 7.0, mid - 7.0, mid + 7.0);

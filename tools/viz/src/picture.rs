@@ -68,7 +68,10 @@ pub fn scenario_legend(s: &Scenario) -> Vec<LegendEntry> {
             },
         )
     };
-    let mut v = vec![patch("outer wall", BOUNDARY)];
+    let mut v = Vec::new();
+    if s.boundary_walls {
+        v.push(patch("outer wall", BOUNDARY));
+    }
     for kind in [
         ObstacleKind::Wall,
         ObstacleKind::Table,
@@ -288,6 +291,21 @@ impl Picture {
         self.disc(at, 0.06, Rgba::RED, None);
     }
 
+    /// A cross of `size_m` metres across (where an episode ended in a collision).
+    pub fn cross(&mut self, at: Vec2, size_m: f32, color: Rgba, width_px: f32) {
+        let h = size_m * 0.5;
+        for (a, b) in [((-h, -h), (h, h)), ((-h, h), (h, -h))] {
+            self.path(
+                &[
+                    Vec2::new(at.x + a.0, at.y + a.1),
+                    Vec2::new(at.x + b.0, at.y + b.1),
+                ],
+                color,
+                width_px,
+            );
+        }
+    }
+
     /// The robot's footprint with a heading tick.
     pub fn footprint(&mut self, body: &Rect, color: Rgba) {
         self.rect(body, color.with_alpha(90), Some(color));
@@ -295,13 +313,6 @@ impl Picture {
             .pose()
             .transform_point(Vec2::new(body.size.x * 0.5, 0.0));
         self.path(&[body.center, nose], color, 2.0);
-    }
-
-    /// The PNG bytes of the bare canvas (no title, axes or legend).
-    pub fn encode_png(&self) -> Result<Vec<u8>, VizError> {
-        self.pixmap
-            .encode_png()
-            .map_err(|e| VizError::Encode(e.to_string()))
     }
 
     /// The colour of one pixel (for tests).
