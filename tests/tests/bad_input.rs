@@ -225,6 +225,17 @@ fn bad_flags_and_names_are_refused() {
         &["train", "--algo", "dqn", "--redraw-curve", "/no/such.csv"],
         &["/no/such.csv"],
     );
+    let seeds = dir.path().join("seeds.txt");
+    std::fs::write(&seeds, "0, 1\n2 two\n").unwrap();
+    let seeds = seeds.display().to_string();
+    refused(
+        &["eval", "--seeds-file", &seeds, "--policies", "dwa"],
+        &[&format!("{seeds}:2: cannot read seed \"two\"")],
+    );
+    refused(
+        &["eval", "--seeds-file", &seeds, "--episodes", "3"],
+        &["--episodes"],
+    );
     refused(
         &["launch", "/no/such/launch.toml"],
         &["/no/such/launch.toml"],

@@ -37,6 +37,9 @@ pub struct EvalConfig {
     pub policies: Vec<String>,
     pub episodes: u32,
     pub seed: u64,
+    /// An exact list of seeds (`--seeds-file`): episode i uses `seed_list[i]`, and `episodes`
+    /// and `seed` are not used.
+    pub seed_list: Option<Vec<u64>>,
     pub out: PathBuf,
     pub ipc: bool,
     pub shield: bool,
@@ -44,6 +47,100 @@ pub struct EvalConfig {
     /// Where the floe binaries are (for `--ipc`).
     pub bin_dir: PathBuf,
     pub quiet: bool,
+}
+
+impl EvalConfig {
+    /// The seed of episode `i`: `seed + i`, or the list's i-th.
+    pub fn episode_seed(&self, i: u32) -> u64 {
+        match &self.seed_list {
+            Some(list) => list.get(i as usize).copied().unwrap_or(0),
+            None => self.seed.wrapping_add(i as u64),
+        }
+    }
+
+    /// Episodes per scenario and policy.
+    pub fn episode_count(&self) -> u32 {
+        self.seed_list
+            .as_ref()
+            .map_or(self.episodes, |l| l.len() as u32)
+    }
+
+    /// Every episode's seed, in order.
+    pub fn seeds(&self) -> Vec<u64> {
+        (0..self.episode_count())
+            .map(|i| self.episode_seed(i))
+            .collect()
+    }
+}
+
+/// At most this many seeds in a `--seeds-file`.
+pub const MAX_SEEDS: usize = 100_000;
+
+/// Reads a `--seeds-file`: seeds separated by commas, spaces or newlines, `#` starting a
+/// comment. Errors name the file and line: a token that is not a seed, a seed listed twice,
+/// no seed at all, more than [`MAX_SEEDS`].
+pub fn read_seeds_file(path: &Path) -> Result<Vec<u64>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut seeds = Vec::new();
+    let mut first_line = std::collections::HashMap::new();
+    for (n, line) in text.lines().enumerate() {
+        let line_no = n + 1;
+        let body = line.split('#').next().unwrap_or("");
+        for token in body.split(|c: char| c == ',' || c.is_whitespace()) {
+            if token.is_empty() {
+                continue;
+            }
+            let seed: u64 = token.parse().map_err(|_| {
+                format!(
+                    "{}:{line_no}: cannot read seed {token:?} (a whole number from 0 to 2^64-1)",
+                    path.display()
+                )
+            })?;
+            if let Some(first) = first_line.insert(seed, line_no) {
+                return Err(format!(
+                    "{}:{line_no}: seed {seed} is listed twice (first on line {first})",
+                    path.display()
+                ));
+            }
+            if seeds.len() == MAX_SEEDS {
+                return Err(format!(
+                    "{}:{line_no}: more than {MAX_SEEDS} seeds",
+                    path.display()
+                ));
+            }
+            seeds.push(seed);
+        }
+    }
+    if seeds.is_empty() {
+        return Err(format!("{}: lists no seed", path.display()));
+    }
+    Ok(seeds)
+}
+
+/// Seeds as a reader wants them: "0..99" for a run of consecutive seeds, the list when it
+/// is short, else the first and last few with the count.
+pub fn seeds_text(seeds: &[u64]) -> String {
+    match seeds {
+        [] => "none".into(),
+        [one] => one.to_string(),
+        _ if seeds.windows(2).all(|w| w[1] == w[0].wrapping_add(1)) => {
+            format!("{}..{}", seeds[0], seeds[seeds.len() - 1])
+        }
+        _ if seeds.len() <= 12 => seeds
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(", "),
+        _ => format!(
+            "{}, {}, {}, ..., {} ({} seeds)",
+            seeds[0],
+            seeds[1],
+            seeds[2],
+            seeds[seeds.len() - 1],
+            seeds.len()
+        ),
+    }
 }
 
 /// One episode's result.
@@ -153,9 +250,9 @@ impl ScenarioSel {
         })
     }
 
-    /// The world of episode `i` of a run seeded `seed`, its label in the report, its
-    /// `--scenario` argument for the processes and its shortest path.
-    pub fn world(&self, seed: u64, i: u32) -> (Scenario, String, String, f64) {
+    /// The world of the episode seeded `seed`, its label in the report, its `--scenario`
+    /// argument for the processes and its shortest path.
+    pub fn world(&self, seed: u64) -> (Scenario, String, String, f64) {
         match self {
             Self::Fixed {
                 scenario,
@@ -168,7 +265,7 @@ impl ScenarioSel {
                 *shortest_m,
             ),
             Self::Random => {
-                let ws = seed.wrapping_add(i as u64);
+                let ws = seed;
                 let s = sim::random_world::generate(ws);
                 let len = sim::path::shortest_path(&s).map_or(f64::NAN, |p| p.length_m as f64);
                 (s, format!("random:{ws}"), format!("random:{ws}"), len)
@@ -298,7 +395,7 @@ pub fn aggregate(
         mode: if cfg.ipc { "ipc" } else { "in-process" },
         shield: cfg.shield,
         episodes: results.len(),
-        first_seed: cfg.seed,
+        first_seed: cfg.episode_seed(0),
         success_rate: rate("goal"),
         collision_rate: rate("collision"),
         timeout_rate: rate("timeout"),
@@ -333,8 +430,8 @@ pub fn evaluate_pair(
     let t0 = Instant::now();
     let jobs = if cfg.ipc { 1 } else { cfg.jobs.clamp(1, 16) };
     let run_one = |i: u32| -> Result<EpisodeResult, String> {
-        let seed = cfg.seed.wrapping_add(i as u64);
-        let (scenario, world, arg, shortest) = sel.world(cfg.seed, i);
+        let seed = cfg.episode_seed(i);
+        let (scenario, world, arg, shortest) = sel.world(seed);
         if cfg.ipc {
             run_ipc(
                 &cfg.bin_dir,
@@ -350,13 +447,13 @@ pub fn evaluate_pair(
         }
     };
     let mut results: Vec<Option<Result<EpisodeResult, String>>> =
-        (0..cfg.episodes).map(|_| None).collect();
+        (0..cfg.episode_count()).map(|_| None).collect();
     std::thread::scope(|s| {
         let handles: Vec<_> = (0..jobs)
             .map(|j| {
                 let run_one = &run_one;
                 s.spawn(move || {
-                    (0..cfg.episodes)
+                    (0..cfg.episode_count())
                         .filter(|i| *i as usize % jobs == j)
                         .map(|i| (i, run_one(i)))
                         .collect::<Vec<_>>()
@@ -427,10 +524,9 @@ pub fn report_md(cfg: &EvalConfig, rows: &[Row]) -> String {
     };
     s.push_str("# floe eval\n\n");
     s.push_str(&format!(
-        "{} episodes per scenario and policy, seeds {}..{}, {mode}; safety shield {}.\n\n",
-        cfg.episodes,
-        cfg.seed,
-        cfg.seed + cfg.episodes.saturating_sub(1) as u64,
+        "{} episodes per scenario and policy, seeds {}, {mode}; safety shield {}.\n\n",
+        cfg.episode_count(),
+        seeds_text(&cfg.seeds()),
         if cfg.shield { "on" } else { "off" }
     ));
     let mut scenarios: Vec<&str> = Vec::new();
@@ -526,17 +622,14 @@ pub fn report_md(cfg: &EvalConfig, rows: &[Row]) -> String {
 }
 
 /// "0..9", or "4" for one.
-fn seed_span(first: u64, n: usize) -> String {
-    match n {
-        0 => "none".into(),
-        1 => first.to_string(),
-        _ => format!("{first}..{}", first.wrapping_add(n as u64 - 1)),
-    }
+/// The seeds of these episodes, as [`seeds_text`] writes them.
+fn episode_seeds(episodes: &[&EpisodeResult]) -> String {
+    seeds_text(&episodes.iter().map(|e| e.seed).collect::<Vec<_>>())
 }
 
-/// The seeds of a row's episodes, as a span.
+/// The seeds of a row's episodes.
 fn row_seeds(r: &Row) -> String {
-    seed_span(r.first_seed, r.episodes)
+    seeds_text(&r.results.iter().map(|e| e.seed).collect::<Vec<_>>())
 }
 
 /// Each policy's success rate, "dqn 100 %, ql 95 %".
@@ -579,12 +672,12 @@ pub fn trajectory_picture(
     name: &str,
     rows: &[&Row],
 ) -> Result<viz::Rendered, String> {
-    let (scenario, world, _, _) = sel.world(cfg.seed, 0);
+    let (scenario, world, _, _) = sel.world(cfg.episode_seed(0));
     // 50 px a metre: a 12 m world is 630 px, and the shipped reports stay small.
     let mut pic = viz::Picture::of_scenario(&scenario, 50.0);
     let mut legend = Vec::new();
-    let mut first_seed = cfg.seed;
-    let mut drawn = 0;
+    let mut first_seed = cfg.episode_seed(0);
+    let mut drawn: Vec<&EpisodeResult> = Vec::new();
     let mut collisions = 0;
     // Faint enough to tell ten paths apart, strong enough to see on the floor.
     const FAINT: u8 = 110;
@@ -611,7 +704,9 @@ pub fn trajectory_picture(
         }
         if let Some(e) = same_world.first() {
             first_seed = e.seed;
-            drawn = drawn.max(same_world.len());
+            if same_world.len() > drawn.len() {
+                drawn = same_world.clone();
+            }
             legend.push(viz::LegendEntry::line(
                 format!("{}, seed {}: {}", r.policy, e.seed, e.outcome),
                 c,
@@ -625,7 +720,7 @@ pub fn trajectory_picture(
                 format!(
                     "{}, seeds {}: {goals} of {} at the goal",
                     r.policy,
-                    seed_span(same_world[1].seed, faint.len()),
+                    episode_seeds(&same_world[1..]),
                     faint.len()
                 ),
                 c.with_alpha(FAINT),
@@ -653,7 +748,7 @@ pub fn trajectory_picture(
     let shown = if name == "random" {
         format!("world {world}, seed {first_seed}")
     } else {
-        format!("seeds {}", seed_span(first_seed, drawn))
+        format!("seeds {}", episode_seeds(&drawn))
     };
     let all = rows.first().map_or(String::new(), |r| row_seeds(r));
     viz::WorldFigure::new(
@@ -749,17 +844,16 @@ pub fn path_ratio_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, Stri
 
 /// Runs the whole evaluation and writes the report; returns the rows.
 pub fn run(cfg: &EvalConfig) -> Result<Vec<Row>, String> {
-    if cfg.episodes == 0 {
+    if cfg.episode_count() == 0 {
         return Err("--episodes must be at least 1".into());
     }
-    if cfg.seed >= crate::TRAIN_SEED_BIT
-        || (cfg.scenarios.iter().any(|s| s == "random")
-            && cfg.seed.saturating_add(cfg.episodes as u64) > crate::TRAIN_WORLD_BASE)
+    let random = cfg.scenarios.iter().any(|s| s == "random");
+    if let Some(s) = cfg
+        .seeds()
+        .into_iter()
+        .find(|s| *s >= crate::TRAIN_SEED_BIT || (random && *s >= crate::TRAIN_WORLD_BASE))
     {
-        eprintln!(
-            "floe-eval: warning: seeds from {} overlap the training seed ranges",
-            cfg.seed
-        );
+        eprintln!("floe-eval: warning: seed {s} is in the training seed ranges");
     }
     let scenarios: Vec<(String, ScenarioSel)> = cfg
         .scenarios
@@ -822,6 +916,7 @@ mod tests {
             policies: vec!["dqn".into(), "dwa".into()],
             episodes: 3,
             seed: 0,
+            seed_list: None,
             out: dir.path().to_path_buf(),
             ipc: false,
             shield: true,
@@ -874,5 +969,70 @@ mod tests {
                 "{file} not linked in the report"
             );
         }
+    }
+
+    #[test]
+    fn a_seed_list_runs_exactly_those_seeds() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = |seed: u64, seed_list: Option<Vec<u64>>| EvalConfig {
+            scenarios: vec!["club-room".into()],
+            policies: vec!["dwa".into()],
+            episodes: 1,
+            seed,
+            seed_list,
+            out: dir.path().to_path_buf(),
+            ipc: false,
+            shield: true,
+            jobs: 2,
+            bin_dir: PathBuf::new(),
+            quiet: true,
+        };
+        let sel = ScenarioSel::parse("club-room").unwrap();
+        let dwa = resolve_policy("dwa").unwrap();
+        let listed = cfg(0, Some(vec![7, 3]));
+        let row = evaluate_pair(&listed, "club-room", &sel, &dwa).unwrap();
+        assert_eq!(
+            row.results.iter().map(|e| e.seed).collect::<Vec<_>>(),
+            [7, 3]
+        );
+        assert!(
+            report_md(&listed, std::slice::from_ref(&row))
+                .contains("2 episodes per scenario and policy, seeds 7, 3,")
+        );
+        // the listed seed 3 is the same episode as --seed 3 --episodes 1, bit for bit
+        let single = evaluate_pair(&cfg(3, None), "club-room", &sel, &dwa).unwrap();
+        assert_eq!(single.results[0].trajectory, row.results[1].trajectory);
+        assert_eq!(single.results[0].outcome, row.results[1].outcome);
+    }
+
+    #[test]
+    fn seeds_files_and_their_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("seeds.txt");
+        std::fs::write(&f, "# the paper's table\n3, 17 4\n\n99  # last\n").unwrap();
+        assert_eq!(read_seeds_file(&f).unwrap(), [3, 17, 4, 99]);
+        std::fs::write(&f, "1\n2, x3\n").unwrap();
+        let e = read_seeds_file(&f).unwrap_err();
+        assert!(e.contains("seeds.txt:2: cannot read seed \"x3\""), "{e}");
+        std::fs::write(&f, "5\n6 5\n").unwrap();
+        let e = read_seeds_file(&f).unwrap_err();
+        assert!(
+            e.ends_with("seeds.txt:2: seed 5 is listed twice (first on line 1)"),
+            "{e}"
+        );
+        std::fs::write(&f, "# nothing\n").unwrap();
+        assert!(read_seeds_file(&f).unwrap_err().ends_with("lists no seed"));
+        std::fs::write(&f, "-1\n").unwrap();
+        assert!(
+            read_seeds_file(&f)
+                .unwrap_err()
+                .contains(":1: cannot read seed \"-1\"")
+        );
+        assert_eq!(seeds_text(&[0, 1, 2, 3]), "0..3");
+        assert_eq!(seeds_text(&[7, 3]), "7, 3");
+        assert_eq!(
+            seeds_text(&(0..40).map(|i| i * 2).collect::<Vec<_>>()),
+            "0, 2, 4, ..., 78 (40 seeds)"
+        );
     }
 }

@@ -27,6 +27,10 @@ struct Args {
     /// First evaluation seed (episode i uses seed + i); training never uses seeds below 2^63.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Run exactly the seeds listed in FILE, in order (commas, spaces or newlines between
+    /// them, `#` comments), instead of --seed and --episodes.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["seed", "episodes"])]
+    seeds_file: Option<PathBuf>,
     /// Output directory (report.md, report.json, one picture per scenario).
     #[arg(long, default_value = "eval")]
     out: PathBuf,
@@ -58,6 +62,18 @@ fn main() -> ExitCode {
             .and_then(|p| p.parent().map(|d| d.to_path_buf()))
             .unwrap_or_else(|| PathBuf::from("."))
     });
+    let seed_list = match args
+        .seeds_file
+        .as_deref()
+        .map(floe_learn::eval::read_seeds_file)
+    {
+        None => None,
+        Some(Ok(list)) => Some(list),
+        Some(Err(e)) => {
+            eprintln!("floe-eval: error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
     let cfg = EvalConfig {
         scenarios: args
             .scenarios
@@ -73,6 +89,7 @@ fn main() -> ExitCode {
             .collect(),
         episodes: args.episodes,
         seed: args.seed,
+        seed_list,
         out: args.out.clone(),
         ipc: args.ipc,
         shield: !args.no_shield,
