@@ -338,25 +338,7 @@ impl BarChart {
             self.size,
             &self.legend(),
             |area| {
-                let mut chart = ChartBuilder::on(area)
-                    .margin_right(8)
-                    .margin_top(8)
-                    .x_label_area_size(AXIS_BOTTOM)
-                    .y_label_area_size(AXIS_LEFT)
-                    .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_range.clone())
-                    .map_err(draw_err)?;
-                chart
-                    .configure_mesh()
-                    .disable_x_mesh()
-                    .x_labels(0)
-                    .light_line_style(LIGHT)
-                    .bold_line_style(BOLD)
-                    .y_desc(self.y_desc.as_str())
-                    .label_style(font::regular(font::TICK))
-                    .axis_desc_style(font::regular(font::LABEL))
-                    .y_label_formatter(&|v| number(*v))
-                    .draw()
-                    .map_err(draw_err)?;
+                let mut chart = categorical(area, n, &y_range, &self.y_desc)?;
                 let g = self.groups.len().max(1) as f64;
                 let width = 0.8 / g;
                 let y0 = y_range.start;
@@ -385,15 +367,57 @@ impl BarChart {
                     }
                 }
                 category_labels(area, &chart, &self.categories, y0)?;
-                for r in &self.references {
-                    let a = px(chart.backend_coord(&(-0.5, r.value)));
-                    let b = px(chart.backend_coord(&(n as f64 - 0.5, r.value)));
-                    inks.borrow_mut().push(Ink::Line(r.style, vec![a, b]));
-                }
+                reference_lines(&chart, n, &self.references, &mut inks.borrow_mut());
                 Ok(())
             },
             |pixmap, _| ink(pixmap, &inks.borrow()),
         )
+    }
+}
+
+type Categorical = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+
+/// A chart of `n` categories at x = 0, 1, ... over `y_range`, its y axis numbered and titled
+/// `y_desc`, no x ticks (the categories are named by [`category_labels`]).
+fn categorical<'a, 'b>(
+    area: &'a Area<'b>,
+    n: usize,
+    y_range: &Range<f64>,
+    y_desc: &str,
+) -> Result<ChartContext<'a, BitMapBackend<'b>, Categorical>, VizError> {
+    let mut chart = ChartBuilder::on(area)
+        .margin_right(8)
+        .margin_top(8)
+        .x_label_area_size(AXIS_BOTTOM)
+        .y_label_area_size(AXIS_LEFT)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_range.clone())
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(0)
+        .light_line_style(LIGHT)
+        .bold_line_style(BOLD)
+        .y_desc(y_desc)
+        .label_style(font::regular(font::TICK))
+        .axis_desc_style(font::regular(font::LABEL))
+        .y_label_formatter(&|v| number(*v))
+        .draw()
+        .map_err(draw_err)?;
+    Ok(chart)
+}
+
+/// The references as lines across a categorical chart of `n` categories.
+fn reference_lines(
+    chart: &ChartContext<'_, BitMapBackend<'_>, Categorical>,
+    n: usize,
+    references: &[Reference],
+    inks: &mut Vec<Ink>,
+) {
+    for r in references {
+        let a = px(chart.backend_coord(&(-0.5, r.value)));
+        let b = px(chart.backend_coord(&(n as f64 - 0.5, r.value)));
+        inks.push(Ink::Line(r.style, vec![a, b]));
     }
 }
 
@@ -548,25 +572,7 @@ impl BoxChart {
             self.size,
             &self.legend(),
             |area| {
-                let mut chart = ChartBuilder::on(area)
-                    .margin_right(8)
-                    .margin_top(8)
-                    .x_label_area_size(AXIS_BOTTOM)
-                    .y_label_area_size(AXIS_LEFT)
-                    .build_cartesian_2d(-0.5..(n as f64 - 0.5), y_range.clone())
-                    .map_err(draw_err)?;
-                chart
-                    .configure_mesh()
-                    .disable_x_mesh()
-                    .x_labels(0)
-                    .light_line_style(LIGHT)
-                    .bold_line_style(BOLD)
-                    .y_desc(self.y_desc.as_str())
-                    .label_style(font::regular(font::TICK))
-                    .axis_desc_style(font::regular(font::LABEL))
-                    .y_label_formatter(&|v| number(*v))
-                    .draw()
-                    .map_err(draw_err)?;
+                let mut chart = categorical(area, n, &y_range, &self.y_desc)?;
                 let names: Vec<String> = self.categories.iter().map(|c| c.0.clone()).collect();
                 category_labels(area, &chart, &names, y_range.start)?;
                 let black = Rgba::BLACK.plotters();
@@ -628,11 +634,7 @@ impl BoxChart {
                         inks.push(Ink::Disc(at, 2.5, color.with_alpha(150), None));
                     }
                 }
-                for r in &self.references {
-                    let a = px(chart.backend_coord(&(-0.5, r.value)));
-                    let b = px(chart.backend_coord(&(n as f64 - 0.5, r.value)));
-                    inks.borrow_mut().push(Ink::Line(r.style, vec![a, b]));
-                }
+                reference_lines(&chart, n, &self.references, &mut inks.borrow_mut());
                 Ok(())
             },
             |pixmap, _| ink(pixmap, &inks.borrow()),
