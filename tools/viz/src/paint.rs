@@ -27,11 +27,6 @@ impl Rgba {
         Self::RED,
     ];
 
-    /// The English name of a [`Rgba::SERIES`] colour, for captions.
-    pub fn series_name(i: usize) -> &'static str {
-        ["blue", "orange", "green", "purple", "red"][i % Self::SERIES.len()]
-    }
-
     pub fn with_alpha(self, a: u8) -> Self {
         Self(self.0, self.1, self.2, a)
     }
