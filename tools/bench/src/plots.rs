@@ -91,21 +91,13 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
                 viz::chart::number(bound.round())
             ),
             value: bound,
-            style: LineStyle {
-                color: Rgba::RED,
-                width_px: 2.0,
-                dashed: true,
-            },
+            style: LineStyle::dashed(Rgba::RED, 2.0),
         });
     }
     references.push(Reference {
         label: format!("target, event-driven: {}", viz::chart::number(LOCKSTEP_MIN)),
         value: LOCKSTEP_MIN,
-        style: LineStyle {
-            color: Rgba::GREY,
-            width_px: 1.5,
-            dashed: true,
-        },
+        style: LineStyle::dashed(Rgba::GREY, 1.5),
     });
     BarChart {
         title: "Lockstep through the four processes: ticks per second".into(),

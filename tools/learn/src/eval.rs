@@ -830,11 +830,7 @@ pub fn path_ratio_chart(name: &str, rows: &[&Row]) -> Result<viz::Rendered, Stri
         references: vec![viz::chart::Reference {
             label: "1 = the shortest feasible path".into(),
             value: 1.0,
-            style: viz::LineStyle {
-                color: viz::Rgba::GREY,
-                width_px: 1.5,
-                dashed: true,
-            },
+            style: viz::LineStyle::dashed(viz::Rgba::GREY, 1.5),
         }],
         size: (160 + 150 * rows.len() as u32, 360),
     }

@@ -69,11 +69,7 @@ impl Series {
     ) -> Self {
         Self {
             label: label.into(),
-            style: SeriesStyle::Line(LineStyle {
-                color,
-                width_px,
-                dashed: false,
-            }),
+            style: SeriesStyle::Line(LineStyle::solid(color, width_px)),
             points,
         }
     }
@@ -86,11 +82,7 @@ impl Series {
     ) -> Self {
         Self {
             label: label.into(),
-            style: SeriesStyle::Line(LineStyle {
-                color,
-                width_px,
-                dashed: true,
-            }),
+            style: SeriesStyle::Line(LineStyle::dashed(color, width_px)),
             points,
         }
     }
@@ -769,18 +761,10 @@ impl PercentileChart {
                             };
                             let x = ci as f64 - 0.3 + 0.6 * (si as f64 + 0.5) / s_n;
                             let at = |y: f64| px(chart.backend_coord(&(x, y)));
-                            let line = LineStyle {
-                                color: *color,
-                                width_px: 1.5,
-                                dashed: false,
-                            };
+                            let line = LineStyle::solid(*color, 1.5);
                             inks.push(Ink::Line(line, vec![at(p50), at(p999)]));
                             let (tx, ty) = at(p99);
-                            let tick = LineStyle {
-                                color: *color,
-                                width_px: 3.0,
-                                dashed: false,
-                            };
+                            let tick = LineStyle::solid(*color, 3.0);
                             inks.push(Ink::Line(tick, vec![(tx - 6.0, ty), (tx + 6.0, ty)]));
                             inks.push(Ink::Disc(at(p999), 4.0, RING, Some(*color)));
                             inks.push(Ink::Disc(at(p50), 4.5, *color, None));

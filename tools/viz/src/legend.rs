@@ -36,26 +36,12 @@ impl LegendEntry {
 
     /// A solid line.
     pub fn line(label: impl Into<String>, color: Rgba, width_px: f32) -> Self {
-        Self::new(
-            label,
-            Mark::Line(LineStyle {
-                color,
-                width_px,
-                dashed: false,
-            }),
-        )
+        Self::new(label, Mark::Line(LineStyle::solid(color, width_px)))
     }
 
     /// A dashed line.
     pub fn dashed(label: impl Into<String>, color: Rgba, width_px: f32) -> Self {
-        Self::new(
-            label,
-            Mark::Line(LineStyle {
-                color,
-                width_px,
-                dashed: true,
-            }),
-        )
+        Self::new(label, Mark::Line(LineStyle::dashed(color, width_px)))
     }
 
     /// A filled square.
@@ -105,11 +91,7 @@ pub(crate) fn draw_mark(pixmap: &mut Pixmap, mark: &Mark, (x, y): (u32, u32)) {
             paint::disc(pixmap, (x + w * 0.5, mid), 7.0, *fill, *outline)
         }
         Mark::Cross { color } => {
-            let style = LineStyle {
-                color: *color,
-                width_px: 2.5,
-                dashed: false,
-            };
+            let style = LineStyle::solid(*color, 2.5);
             let (cx, r) = (x + w * 0.5, 6.0);
             paint::polyline(pixmap, &[(cx - r, mid - r), (cx + r, mid + r)], &style);
             paint::polyline(pixmap, &[(cx - r, mid + r), (cx + r, mid - r)], &style);

@@ -52,6 +52,26 @@ pub struct LineStyle {
     pub dashed: bool,
 }
 
+impl LineStyle {
+    /// A solid line.
+    pub const fn solid(color: Rgba, width_px: f32) -> Self {
+        Self {
+            color,
+            width_px,
+            dashed: false,
+        }
+    }
+
+    /// A dashed line.
+    pub const fn dashed(color: Rgba, width_px: f32) -> Self {
+        Self {
+            color,
+            width_px,
+            dashed: true,
+        }
+    }
+}
+
 fn stroke(style: &LineStyle) -> Stroke {
     let mut s = Stroke {
         width: style.width_px,
@@ -116,11 +136,7 @@ pub(crate) fn polygon(
         );
     }
     if let Some((c, w)) = outline {
-        let s = LineStyle {
-            color: c,
-            width_px: w,
-            dashed: false,
-        };
+        let s = LineStyle::solid(c, w);
         pixmap.stroke_path(&p, &c.paint(), &stroke(&s), Transform::identity(), None);
     }
 }
@@ -144,11 +160,7 @@ pub(crate) fn disc(
         None,
     );
     if let Some(o) = outline {
-        let s = LineStyle {
-            color: o,
-            width_px: 1.5,
-            dashed: false,
-        };
+        let s = LineStyle::solid(o, 1.5);
         pixmap.stroke_path(&p, &o.paint(), &stroke(&s), Transform::identity(), None);
     }
 }

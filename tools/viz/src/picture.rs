@@ -25,11 +25,7 @@ pub const FLOOR: Rgba = Rgba(248, 247, 242, 255);
 const BOUNDARY: Rgba = Rgba(60, 60, 60, 255);
 const OUTLINE: Rgba = Rgba(40, 40, 40, 255);
 /// People's routes: dashed lilac.
-pub const ROUTE: LineStyle = LineStyle {
-    color: Rgba(148, 103, 189, 160),
-    width_px: 1.5,
-    dashed: true,
-};
+pub const ROUTE: LineStyle = LineStyle::dashed(Rgba(148, 103, 189, 160), 1.5);
 const PERSON_FILL: Rgba = Rgba(148, 103, 189, 200);
 const PERSON_OUTLINE: Rgba = Rgba(80, 40, 120, 255);
 const GOAL_FILL: Rgba = Rgba(214, 39, 40, 70);
@@ -204,26 +200,12 @@ impl Picture {
 
     /// A solid path (a trajectory).
     pub fn path(&mut self, pts: &[Vec2], color: Rgba, width_px: f32) {
-        self.line(
-            pts,
-            &LineStyle {
-                color,
-                width_px,
-                dashed: false,
-            },
-        );
+        self.line(pts, &LineStyle::solid(color, width_px));
     }
 
     /// A dashed path (a plan or a route).
     pub fn dashed_path(&mut self, pts: &[Vec2], color: Rgba, width_px: f32) {
-        self.line(
-            pts,
-            &LineStyle {
-                color,
-                width_px,
-                dashed: true,
-            },
-        );
+        self.line(pts, &LineStyle::dashed(color, width_px));
     }
 
     fn floor(&mut self, s: &Scenario) {
