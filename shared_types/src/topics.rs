@@ -449,10 +449,11 @@ impl fmt::Display for ServicePath {
     }
 }
 
-/// A floe sample type: `#[repr(C)]`, plain numbers and fixed arrays, starting with a [`Header`],
-/// with an explicit, versioned iceoryx2 type name.
+/// A floe sample type: `#[repr(C)]`, plain numbers and fixed arrays without padding (so
+/// [`Pod`](crate::Pod): its bytes are its wire form), starting with a [`Header`], with an
+/// explicit, versioned iceoryx2 type name.
 pub trait TopicSample:
-    fmt::Debug + Copy + Default + ZeroCopySend + PlacementDefault + Send + 'static
+    fmt::Debug + Copy + Default + ZeroCopySend + PlacementDefault + crate::Pod + Send + 'static
 {
     /// The iceoryx2 type name; equal to the `#[type_name]` of the `ZeroCopySend` derive.
     const TYPE_NAME: &'static str;

@@ -485,6 +485,9 @@ struct LaserScanV0 {
     scan: LaserScan,
 }
 
+// SAFETY: a `LaserScan` (itself `Pod`) and nothing else.
+unsafe impl shared_types::Pod for LaserScanV0 {}
+
 impl TopicSample for LaserScanV0 {
     const TYPE_NAME: &'static str = "floe::LaserScan::v0";
     const TOPIC: Option<Topic> = Some(Topic::Scan);

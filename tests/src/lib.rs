@@ -37,8 +37,11 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const PACKAGES: [&str; 9] = [
+const PACKAGES: [&str; 12] = [
     "floe-lidar",
+    "floe-zenoh",
+    "floe-topic",
+    "floe-bag",
     "floe-view",
     "floe-sim",
     "floe-drive",

@@ -69,3 +69,85 @@ pub fn send_control<T: TopicSample>(
     let subscribers = node.port_counts(topic).map_or(0, |c| c.subscribers);
     Ok(ControlSent { subscribers })
 }
+
+/// Largest goal coordinate accepted, metres: far beyond any map floe builds, small enough
+/// that no arithmetic on it overflows into infinity.
+pub const MAX_GOAL_COORDINATE_M: f64 = 1.0e6;
+
+/// A finite goal coordinate within +-[`MAX_GOAL_COORDINATE_M`] (a clap value parser).
+pub fn goal_coordinate(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!(
+            "{s:?} is not finite: a goal needs finite coordinates"
+        ));
+    }
+    if v.abs() > MAX_GOAL_COORDINATE_M {
+        return Err(format!("{v} m is beyond +-{MAX_GOAL_COORDINATE_M} m"));
+    }
+    Ok(v)
+}
+
+/// The arguments of `floe goal` (here and through Zenoh).
+#[derive(clap::Args, Debug, Clone)]
+#[command(allow_negative_numbers = true)]
+pub struct GoalArgs {
+    /// Goal x, metres.
+    #[arg(required_unless_present = "clear", value_parser = goal_coordinate)]
+    pub x: Option<f64>,
+    /// Goal y, metres.
+    #[arg(required_unless_present = "clear", value_parser = goal_coordinate)]
+    pub y: Option<f64>,
+    /// No goal: the robot stops where it is and waits for the next one.
+    #[arg(long, conflicts_with_all = ["x", "y"])]
+    pub clear: bool,
+    /// Keep the publisher up this long so late subscribers get it too, seconds.
+    #[arg(long, default_value = "1", value_parser = crate::seconds)]
+    pub hold: Duration,
+}
+
+impl GoalArgs {
+    /// The goal sample, stamped `header`.
+    pub fn sample(&self, header: shared_types::Header) -> shared_types::Goal {
+        match (self.clear, self.x, self.y) {
+            (false, Some(x), Some(y)) => shared_types::Goal::at(header, x, y),
+            _ => shared_types::Goal::cleared(header),
+        }
+    }
+}
+
+/// What `floe estop` does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EStopCommand {
+    /// Stop the wheels now and hold them until released.
+    On,
+    /// Release the e-stop.
+    Off,
+}
+
+/// The arguments of `floe estop` (here and through Zenoh).
+#[derive(clap::Args, Debug, Clone)]
+pub struct EStopArgs {
+    /// on or off.
+    pub command: EStopCommand,
+    /// Keep the publisher up this long so late subscribers get it too, seconds (0 to 3600).
+    #[arg(long, default_value = "1", value_parser = hold_seconds)]
+    pub hold: Duration,
+}
+
+fn hold_seconds(s: &str) -> Result<Duration, String> {
+    crate::number_in(s, 0.0, 3600.0, "s").map(Duration::from_secs_f64)
+}
+
+impl EStopArgs {
+    /// The e-stop sample, stamped `header`.
+    pub fn sample(&self, header: shared_types::Header) -> shared_types::EStop {
+        match self.command {
+            EStopCommand::On => shared_types::EStop::engage(header),
+            EStopCommand::Off => shared_types::EStop::release(header),
+        }
+    }
+}

@@ -28,6 +28,7 @@ pub mod latency;
 mod main_fn;
 pub mod output;
 mod read_capped;
+pub mod remote;
 mod shutdown;
 mod stamp;
 

@@ -74,6 +74,18 @@ pub enum SendError {
         /// What iceoryx2 reported.
         cause: ConnectionFailure,
     },
+    /// Bytes to forward are not one sample of the topic's type.
+    #[error("cannot forward {found} bytes as {type_name} on topic {path}: it has {expected}")]
+    Size {
+        /// The topic.
+        path: ServicePath,
+        /// The sample type.
+        type_name: &'static str,
+        /// The type's size, bytes.
+        expected: usize,
+        /// The bytes given.
+        found: usize,
+    },
 }
 
 /// Sends `T` on one topic and wakes the topic's [`Listener`](super::Listener)s.
@@ -115,6 +127,12 @@ impl<T: TopicSample> Publisher<T> {
         self.path
     }
 
+    /// The iceoryx2 id of the port, as subscribers see it on each sample
+    /// ([`RawSample::publisher_id`](crate::RawSample::publisher_id)).
+    pub fn id(&self) -> u128 {
+        self.publisher.id().value()
+    }
+
     /// Samples sent so far (the `seq` of the last one).
     pub fn sent(&self) -> u64 {
         self.seq.get()
@@ -146,10 +164,7 @@ impl<T: TopicSample> Publisher<T> {
     /// it and wakes the listeners. `fill` sees the loan's old bytes (zeros, or an earlier
     /// sample's) and must write every field: the way to send a large sample written whole
     /// (the 64 KiB grid), one write of its bytes instead of two.
-    pub fn publish_overwrite<F: FnOnce(&mut T)>(&self, fill: F) -> Result<usize, SendError>
-    where
-        T: crate::Pod,
-    {
+    pub fn publish_overwrite<F: FnOnce(&mut T)>(&self, fill: F) -> Result<usize, SendError> {
         // SAFETY: every byte pattern is a valid `T` (`Pod`), and the loan's bytes are
         // initialised: iceoryx2 zero-fills a data segment when it creates it (and the
         // operating system maps shared memory zeroed), and afterwards a chunk holds an
@@ -157,6 +172,26 @@ impl<T: TopicSample> Publisher<T> {
         let mut sample = unsafe { self.loan()?.assume_init() };
         fill(&mut sample);
         sample.send()
+    }
+
+    /// Sends a sample received from elsewhere byte for byte, its header (sequence number and
+    /// stamps) included, and wakes the listeners: how a bridge mirrors another stack's topic.
+    /// `bytes` must be exactly one `T` ([`SendError::Size`] otherwise); any content is a
+    /// valid `T` ([`Pod`](crate::Pod)), checking values is the caller's job.
+    pub fn forward(&self, bytes: &[u8]) -> Result<usize, SendError> {
+        if bytes.len() != size_of::<T>() {
+            return Err(SendError::Size {
+                path: self.path,
+                type_name: T::TYPE_NAME,
+                expected: size_of::<T>(),
+                found: bytes.len(),
+            });
+        }
+        // SAFETY: as in `publish_overwrite`: every byte pattern is a valid `T` and the loan's
+        // bytes are initialised; all of them are overwritten below anyway.
+        let mut sample = unsafe { self.loan()?.assume_init() };
+        crate::Pod::as_bytes_mut(&mut *sample).copy_from_slice(bytes);
+        sample.send_as_is()
     }
 
     /// Copies `value` into a loan, sends it and wakes the listeners.
@@ -260,13 +295,21 @@ impl<T: TopicSample> ReadySample<'_, T> {
         let publisher = self.publisher;
         let seq = publisher.seq.get() + 1;
         self.sample.payload_mut().header_mut().seq = seq;
+        let reached = self.send_as_is()?;
+        publisher.seq.set(seq);
+        Ok(reached)
+    }
+
+    /// Sends with the header as it is (a forwarded sample keeps its sender's `seq`), and
+    /// wakes the listeners.
+    fn send_as_is(self) -> Result<usize, SendError> {
+        let publisher = self.publisher;
         let sample = self.sample;
         let reached = iox(|| sample.send()).map_err(|cause| SendError::Send {
             path: publisher.path,
             type_name: T::TYPE_NAME,
             cause,
         })?;
-        publisher.seq.set(seq);
         publisher.notify()?;
         Ok(reached)
     }

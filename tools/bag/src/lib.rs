@@ -83,6 +83,7 @@ pub mod convert;
 pub mod foxglove;
 pub mod live;
 mod read;
+pub mod recorder;
 
 pub use foxglove::json_schema as foxglove_json_schema;
 pub use read::{

@@ -1,303 +1,35 @@
-//! `floe-record` (run as `floe record`): floe topics into an MCAP file Foxglove opens.
-//!
-//! The recorder taps the topics like `floe topic echo` does (a spare subscriber slot,
-//! polling, never slowing a publisher; samples lost while it lagged are counted). Every
-//! second the current chunk is closed and flushed, so a recorder that is killed outright
-//! leaves a file whose samples up to the last second are readable (`floe replay` reads it;
-//! `mcap recover` restores its index); Ctrl-C, SIGTERM or `--duration` close it with the
-//! summary and indexes.
-//!
-//! The summary counts the messages that reached the file: a message counts once the flush
-//! after it succeeded. When writing fails (a full disk), the recorder stops, says how many
-//! messages were written and how many did not reach the file, and exits non-zero.
+//! `floe-record` (run as `floe record`): floe topics into an MCAP file Foxglove opens. The
+//! recorder lives in the library ([`floe_bag::recorder`]); this parses the command line.
+//! `floe record --zenoh ENDPOINT ...` records a remote robot through its bridge (it runs
+//! `floe-zenoh record`).
 
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 use clap::Parser;
-use floe_runtime::Shutdown;
-use serde_json::{Value, json};
-use shared_types::{ServicePath, Topic, monotonic_ns};
-
-use floe_bag::convert::{self, Channel, Converter, SceneGeometry, WallClock};
-use floe_bag::{RecordingWriter, mcap_error_text};
-use floe_topic::tap::{self, Tap, TapError};
+use floe_bag::recorder::{LocalTaps, RecordArgs, run};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "floe record",
     version,
     about = "Record floe topics into an MCAP file (JSON messages, Foxglove schemas, lz4 chunks)",
+    after_help = "Across the network: floe record --zenoh tcp/HOST:7447 ... records a robot through its bridge.",
     allow_negative_numbers = true
 )]
 struct Args {
-    /// Topics to record (scan, grid, ...); or --all.
-    topics: Vec<String>,
-    /// Record every floe topic.
-    #[arg(long, short = 'a')]
-    all: bool,
-    /// The MCAP file to write.
-    #[arg(long, short = 'o')]
-    output: PathBuf,
-    /// Overwrite the file if it exists.
-    #[arg(long, short = 'f')]
-    force: bool,
+    #[command(flatten)]
+    record: RecordArgs,
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
-    /// Stop after this many seconds (0.001 to 31536000).
-    #[arg(long, value_parser = floe_runtime::seconds)]
-    duration: Option<Duration>,
-    /// Poll period of the taps, milliseconds (0.001 to 1000).
-    #[arg(long, default_value = "1", value_parser = poll_ms)]
-    poll_ms: f64,
-    /// Print the summary as one JSON object on stdout.
-    #[arg(long)]
-    json: bool,
-    /// The scenario whose robot and goal tolerance the `/scene` channel draws (a built-in
-    /// name, random:SEED or a TOML file; default: the paper's robot, 0.35 m).
-    #[arg(long)]
-    scenario: Option<String>,
-    /// Run at normal priority. By default the recorder runs in the idle scheduling class, so
-    /// it only uses CPU time the stack leaves (on a saturated machine it then loses samples,
-    /// counted as missed, rather than slowing the stack).
-    #[arg(long)]
-    no_idle: bool,
-}
-
-/// A poll period of 0.001 to 1000 ms.
-fn poll_ms(s: &str) -> Result<f64, String> {
-    floe_runtime::number_in(s, 0.001, 1000.0, "ms")
-}
-
-/// Messages of one destination: those in the file (written and flushed), and those handed
-/// to the writer since the last flush (lost if the next flush fails).
-#[derive(Default)]
-struct Counts {
-    written: u64,
-    pending: u64,
-}
-
-impl Counts {
-    /// The pending messages reached the file.
-    fn flushed(&mut self) {
-        self.written += std::mem::take(&mut self.pending);
-    }
-}
-
-struct Recorded {
-    topic: Topic,
-    tap: Box<dyn Tap>,
-    counts: Counts,
 }
 
 fn main() -> ExitCode {
+    floe_runtime::remote::forward_to_zenoh("record");
     let args = Args::parse();
     floe_runtime::tool_main("floe record", |shutdown| {
-        run(&args, shutdown).map_err(anyhow::Error::msg)
+        let ns = args.ns.namespace()?;
+        let mut source = LocalTaps::new("floe-record", ns).map_err(anyhow::Error::msg)?;
+        run(&args.record, &mut source, shutdown).map_err(anyhow::Error::msg)?;
+        Ok(ExitCode::SUCCESS)
     })
-}
-
-fn mcap_err(path: &std::path::Path) -> impl Fn(mcap::McapError) -> String + '_ {
-    move |e| format!("cannot write {}: {}", path.display(), mcap_error_text(&e))
-}
-
-fn run(args: &Args, shutdown: &Shutdown) -> Result<ExitCode, String> {
-    let ns = args.ns.namespace().map_err(|e| e.to_string())?;
-    let mut topics: Vec<Topic> = if args.all {
-        if !args.topics.is_empty() {
-            return Err("pass topics or --all, not both".into());
-        }
-        Topic::all().to_vec()
-    } else {
-        if args.topics.is_empty() {
-            return Err("name the topics to record (e.g. `floe record -o run.mcap scan grid`), or pass --all".into());
-        }
-        args.topics
-            .iter()
-            .map(|t| t.parse::<Topic>().map_err(|e| e.to_string()))
-            .collect::<Result<_, _>>()?
-    };
-    topics.sort();
-    topics.dedup();
-    if args.output.exists() && !args.force {
-        return Err(format!(
-            "{} exists; pass --force to overwrite it",
-            args.output.display()
-        ));
-    }
-
-    let geometry = match &args.scenario {
-        Some(name) => {
-            SceneGeometry::of(&sim::scenario::Scenario::load(name).map_err(|e| e.to_string())?)
-        }
-        None => SceneGeometry::default(),
-    };
-    if !args.no_idle && !floe_topic::become_idle() {
-        eprintln!("floe record: warning: cannot switch to the idle scheduling class");
-    }
-    let node = tap::tap_node("floe-record", ns).map_err(|e| e.to_string())?;
-    let mut taps = Vec::new();
-    for &topic in &topics {
-        match tap::open_typed(&node, ServicePath { ns, topic }, false) {
-            Ok(t) => taps.push((topic, t)),
-            Err(e @ TapError::UnknownType { .. }) => {
-                eprintln!("floe record: warning: not recording {topic}: {e}")
-            }
-            Err(e) => return Err(e.to_string()),
-        }
-    }
-    if taps.is_empty() {
-        return Err("no topic left to record".into());
-    }
-
-    let file = File::create(&args.output)
-        .map_err(|e| format!("cannot create {}: {e}", args.output.display()))?;
-    let me = mcap_err(&args.output);
-    let clock = WallClock::now();
-    let mut converter = Converter::new(clock, geometry);
-    let recorded: Vec<Topic> = taps.iter().map(|(t, _)| *t).collect();
-    let mut writer = RecordingWriter::create(
-        BufWriter::with_capacity(1 << 20, file),
-        &ns,
-        &recorded,
-        clock.offset_ns(),
-    )
-    .map_err(&me)?;
-    let mut channels: Vec<Recorded> = taps
-        .into_iter()
-        .map(|(topic, tap)| Recorded {
-            topic,
-            tap,
-            counts: Counts::default(),
-        })
-        .collect();
-    eprintln!(
-        "floe record: recording {} topics of namespace {ns} to {} (Ctrl-C to stop)",
-        channels.len(),
-        args.output.display()
-    );
-
-    let start = Instant::now();
-    // a year at most (the parser's bound): no overflow
-    let end = args.duration.map(|d| start + d);
-    let poll = Duration::from_secs_f64(args.poll_ms * 1e-3);
-    let mut last_flush = Instant::now();
-    let mut batch: Vec<(u64, Channel, u32, u64, Vec<u8>)> = Vec::new();
-    let mut derived: std::collections::BTreeMap<Channel, Counts> =
-        convert::derived_channels(&recorded)
-            .into_iter()
-            .map(|c| (c, Counts::default()))
-            .collect();
-    let mut failure: Option<String> = None;
-    loop {
-        for c in channels.iter_mut() {
-            let topic = c.topic;
-            let r = c.tap.drain(&mut |s| {
-                let now = clock.wall_ns(monotonic_ns());
-                let Some(sample) = s.sample() else { return };
-                converter.convert(topic, sample, &mut |m| {
-                    let bytes = convert::to_bytes(&m.json);
-                    batch.push((m.log_time, m.channel, m.sequence, now, bytes));
-                });
-            });
-            match r {
-                Ok(_) => {}
-                Err(e) => {
-                    failure = Some(e.to_string());
-                    break;
-                }
-            }
-        }
-        // one poll round in stamp order (each topic is in order already)
-        batch.sort_by_key(|m| (m.0, m.1));
-        for (log_time, channel, sequence, publish_time, data) in batch.drain(..) {
-            let written = writer
-                .write_to(channel, sequence, log_time, publish_time, &data)
-                .map(|recorded| {
-                    let counts = match channel {
-                        Channel::Topic(topic) => channels
-                            .iter_mut()
-                            .find(|c| c.topic == topic)
-                            .map(|c| &mut c.counts),
-                        _ => derived.get_mut(&channel),
-                    };
-                    if let (true, Some(counts)) = (recorded, counts) {
-                        counts.pending += 1;
-                    }
-                });
-            if let Err(e) = written {
-                failure = Some(me(e));
-                break;
-            }
-        }
-        if failure.is_some() {
-            break;
-        }
-        if last_flush.elapsed() >= Duration::from_secs(1) {
-            // closes the chunk: everything so far survives a kill
-            if let Err(e) = writer.flush() {
-                failure = Some(me(e));
-                break;
-            }
-            for c in channels.iter_mut() {
-                c.counts.flushed();
-            }
-            derived.values_mut().for_each(Counts::flushed);
-            last_flush = Instant::now();
-        }
-        if shutdown.requested() || end.is_some_and(|e| Instant::now() >= e) {
-            break;
-        }
-        std::thread::sleep(poll);
-    }
-    let finished = writer.finish().map(|_| ()).map_err(&me);
-    // after a failed write the writer fails to finish too: then nothing pending counts
-    if finished.is_ok() {
-        for c in channels.iter_mut() {
-            c.counts.flushed();
-        }
-        derived.values_mut().for_each(Counts::flushed);
-    }
-    // what was handed to the writer but never reached the file
-    let lost: u64 = channels.iter().map(|c| c.counts.pending).sum::<u64>()
-        + derived.values().map(|c| c.pending).sum::<u64>();
-    let summary = json!({
-        "file": args.output.display().to_string(),
-        "namespace": ns.as_str(),
-        "seconds": start.elapsed().as_secs_f64(),
-        "topics": channels.iter().map(|c| (c.topic.name().to_owned(), json!({
-            "messages": c.counts.written,
-            "missed": c.tap.missed(),
-            "not_written": c.counts.pending,
-        }))).collect::<serde_json::Map<String, Value>>(),
-        "derived_tf_messages": derived.get(&Channel::Tf).map_or(0, |c| c.written),
-        "derived_scene_messages": derived.get(&Channel::Scene).map_or(0, |c| c.written),
-        "not_written": lost,
-        "error": failure.clone().or_else(|| finished.clone().err()),
-    });
-    if args.json {
-        floe_topic::out_line(&summary.to_string());
-    } else {
-        let total: u64 = channels.iter().map(|c| c.counts.written).sum();
-        let missed: u64 = channels.iter().map(|c| c.tap.missed()).sum();
-        eprintln!(
-            "floe record: wrote {total} messages ({missed} missed) of {} topics to {} in {:.1} s{}",
-            channels.len(),
-            args.output.display(),
-            start.elapsed().as_secs_f64(),
-            if lost > 0 {
-                format!("; {lost} more did not reach the file")
-            } else {
-                String::new()
-            }
-        );
-    }
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    finished?;
-    Ok(ExitCode::SUCCESS)
 }

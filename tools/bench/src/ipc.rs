@@ -205,7 +205,7 @@ pub const OVERWRITE_FROM_BYTES: usize = 4096;
 
 /// Writes every byte of `*p` (the round number's low byte) and the round number into the
 /// header's `stamp_ns`: the payload written once.
-fn fill_in_place<T: Pod>(p: *mut T, round: u64) {
+fn fill_in_place<T: TopicSample>(p: *mut T, round: u64) {
     // SAFETY: `p` points to memory for one `T` (a loan or a `&mut T`); every byte pattern is a
     // valid `T` (`Pod`), so after `write_bytes` the value is initialised and may be borrowed.
     unsafe {
@@ -215,7 +215,7 @@ fn fill_in_place<T: Pod>(p: *mut T, round: u64) {
 }
 
 /// Reads every byte of `v` (as 64-bit words).
-fn checksum<T: Pod>(v: &T) -> u64 {
+fn checksum<T: TopicSample>(v: &T) -> u64 {
     const { assert!(size_of::<T>().is_multiple_of(8) && align_of::<T>() >= 8) };
     // SAFETY: `T` is `Pod` (no padding, any bytes valid), its size a multiple of 8 and its
     // alignment at least 8 (asserted above), so it reads as u64 words; the slice
@@ -250,7 +250,7 @@ fn interrupted<T>(stop: &Shutdown) -> Res<Option<T>> {
 }
 
 /// floe's own ports.
-struct FloeEnd<T: Pod> {
+struct FloeEnd<T: TopicSample> {
     tx: Publisher<T>,
     rx: Subscriber<T>,
     waiter: Waiter,
@@ -258,7 +258,12 @@ struct FloeEnd<T: Pod> {
     _node: FloeNode,
 }
 
-fn floe_end<T: Pod>(rx: ServicePath, tx: ServicePath, mode: Mode, read: bool) -> Res<FloeEnd<T>> {
+fn floe_end<T: TopicSample>(
+    rx: ServicePath,
+    tx: ServicePath,
+    mode: Mode,
+    read: bool,
+) -> Res<FloeEnd<T>> {
     let e = |e: &dyn std::error::Error| e.to_string();
     let node = FloeNode::builder("floe-bench")
         .namespace(rx.ns)
@@ -280,7 +285,7 @@ fn floe_end<T: Pod>(rx: ServicePath, tx: ServicePath, mode: Mode, read: bool) ->
     })
 }
 
-impl<T: Pod> Endpoint for FloeEnd<T> {
+impl<T: TopicSample> Endpoint for FloeEnd<T> {
     fn send(&mut self, round: u64) -> Res<()> {
         // As the processes send: the 64 KiB grid overwritten in place, smaller samples zeroed
         // and then filled.
@@ -313,7 +318,7 @@ impl<T: Pod> Endpoint for FloeEnd<T> {
 }
 
 /// iceoryx2 directly, with floe's configuration and QoS.
-struct RawEnd<T: Pod> {
+struct RawEnd<T: TopicSample> {
     tx: IoxPublisher<Ipc, T, ()>,
     rx: IoxSubscriber<Ipc, T, ()>,
     notifier: Option<Notifier<Ipc>>,
@@ -334,7 +339,13 @@ fn raw_node(name: &str) -> Res<Node<Ipc>> {
         .map_err(|e| format!("cannot create an iceoryx2 node: {e}"))
 }
 
-fn raw_end<T: Pod>(rx: &str, tx: &str, topic: Topic, mode: Mode, read: bool) -> Res<RawEnd<T>> {
+fn raw_end<T: TopicSample>(
+    rx: &str,
+    tx: &str,
+    topic: Topic,
+    mode: Mode,
+    read: bool,
+) -> Res<RawEnd<T>> {
     let node = raw_node("floe-bench-raw")?;
     let q = qos(topic);
     let service_name =
@@ -388,7 +399,7 @@ fn raw_end<T: Pod>(rx: &str, tx: &str, topic: Topic, mode: Mode, read: bool) -> 
     })
 }
 
-impl<T: Pod> Endpoint for RawEnd<T> {
+impl<T: TopicSample> Endpoint for RawEnd<T> {
     fn send(&mut self, round: u64) -> Res<()> {
         let mut s = self.tx.loan_uninit().map_err(|e| format!("loan: {e}"))?;
         fill_in_place(s.payload_mut().as_mut_ptr(), round);
@@ -549,7 +560,7 @@ impl_socket!(TcpStream, "TCP socket", |s| s.set_nodelay(true));
 
 /// A connected socket set up for `case` (non-blocking to poll, short timeouts to block) as
 /// the bench's end of a stream of `T`.
-fn stream_end<T: Pod, S: Socket>(s: S, case: Case) -> Res<Box<dyn Endpoint>> {
+fn stream_end<T: TopicSample, S: Socket>(s: S, case: Case) -> Res<Box<dyn Endpoint>> {
     let e = |e: std::io::Error| format!("cannot configure the {}: {e}", S::NAME);
     s.send_at_once().map_err(e)?;
     match case.mode {
@@ -729,7 +740,7 @@ fn peer_failed(st: floe_launch::process::ExitDesc, stderr: &Path) -> String {
     )
 }
 
-fn run_typed<T: Pod>(
+fn run_typed<T: TopicSample>(
     case: Case,
     rounds: Rounds,
     exe: &Path,
@@ -873,7 +884,7 @@ pub fn echo_main(args: &[String], stop: &Shutdown) -> Res<()> {
     }
 }
 
-fn echo_typed<T: Pod>(case: Case, a: &str, b: &str, stop: &Shutdown) -> Res<()> {
+fn echo_typed<T: TopicSample>(case: Case, a: &str, b: &str, stop: &Shutdown) -> Res<()> {
     let mut ep: Box<dyn Endpoint> = match case.transport {
         Transport::Floe => {
             let ns = |s: &str| Namespace::new(s).map_err(|e| e.to_string());

@@ -50,10 +50,27 @@ pub fn known_subcommands() -> &'static [(&'static str, &'static str)] {
         ("lidar", "the RPLIDAR driver process"),
         ("goal", "give a running stack its next goal, or clear it"),
         (
+            "bridge",
+            "a namespace's topics to and from Zenoh, for other machines (runs floe-zenoh bridge)",
+        ),
+        (
+            "zenoh",
+            "the Zenoh bridge and the tools across the network (topic, record, goal, estop --zenoh)",
+        ),
+        (
             "estop",
             "engage or release the latching e-stop of a running stack",
         ),
     ]
+}
+
+/// Subcommands that are a subcommand of another binary: `floe bridge ARGS` runs
+/// `floe-zenoh bridge ARGS`. Returns the binary's subcommand word and its first argument.
+pub fn alias(sub: &str) -> Option<(&'static str, &'static str)> {
+    match sub {
+        "bridge" => Some(("zenoh", "bridge")),
+        _ => None,
+    }
 }
 
 /// Whether `name` is a sensible subcommand word (no path tricks).
@@ -119,6 +136,13 @@ pub fn installed_subcommands(dirs: &[PathBuf]) -> Vec<(String, String)> {
             found.push((sub.to_string(), summary.to_string()));
         }
     }
+    if found.iter().any(|(n, _)| n == "zenoh") {
+        let summary = known_subcommands()
+            .iter()
+            .find(|(n, _)| *n == "bridge")
+            .map_or("", |(_, s)| *s);
+        found.push(("bridge".to_string(), summary.to_string()));
+    }
     found.sort();
     found
 }
@@ -166,6 +190,8 @@ mod tests {
         assert_eq!(find_subcommand("notexec", &dirs), None);
         let installed = installed_subcommands(&dirs);
         assert_eq!(installed.len(), 1);
+        assert_eq!(alias("bridge"), Some(("zenoh", "bridge")));
+        assert_eq!(alias("topic"), None);
         assert!(help_text(&installed).contains("scenario"));
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -33,14 +33,21 @@ fn main() -> ExitCode {
         "-V" | "--version" => return say(&format!("floe {}", env!("CARGO_PKG_VERSION"))),
         _ => {}
     }
-    let Some(bin) = floe::find_subcommand(&sub, &dirs) else {
+    let (bin_sub, first_arg) = match floe::alias(&sub) {
+        Some((bin_sub, first)) => (bin_sub.to_string(), Some(first)),
+        None => (sub.clone(), None),
+    };
+    let Some(bin) = floe::find_subcommand(&bin_sub, &dirs) else {
         eprintln!(
-            "floe: error: no such command `{sub}` (no floe-{sub} next to floe or on PATH); `floe --help` lists the commands"
+            "floe: error: no such command `{sub}` (no floe-{bin_sub} next to floe or on PATH); `floe --help` lists the commands"
         );
         return ExitCode::from(2);
     };
     // exec: the subcommand takes over this process, so signals (Ctrl-C) reach it directly.
-    let err = std::process::Command::new(&bin).args(args).exec();
+    let err = std::process::Command::new(&bin)
+        .args(first_arg)
+        .args(args)
+        .exec();
     eprintln!("floe: error: cannot run {}: {err}", bin.display());
     ExitCode::FAILURE
 }

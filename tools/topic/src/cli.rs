@@ -19,7 +19,8 @@ use clap::{Args, Parser, Subcommand};
     about = "Inspect live floe topics without disturbing the stack",
     long_about = "Inspect live floe topics without disturbing the stack: a tap takes one of the spare \
 subscriber slots every topic keeps, polls (no wake-up events for the publishers to send) and, \
-when it falls behind, loses its oldest samples (counted as missed) instead of holding anyone up."
+when it falls behind, loses its oldest samples (counted as missed) instead of holding anyone up.",
+    after_help = "Across the network: floe topic list|echo|hz|delay|bw --zenoh tcp/HOST:7447 ... reads a robot through its bridge."
 )]
 pub struct Cli {
     /// Namespace of the stack (default: $FLOE_NS, else "default").

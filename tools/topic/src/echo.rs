@@ -15,7 +15,7 @@ use crate::cli::TapOpts;
 use crate::error::{CommandError, Ending};
 use crate::follow::{open_tap, pump};
 use crate::render::{field_names, hexdump, human, pick};
-use crate::tap::SampleView;
+use crate::tap::{SampleView, Tap};
 use crate::{out, out_line};
 
 /// What `floe topic echo` prints.
@@ -84,9 +84,21 @@ pub fn echo(
     shutdown: &Shutdown,
 ) -> Result<Ending, CommandError> {
     check_echo_opts(o)?;
-    let Some(mut tap) = open_tap(node, ns, tap_opts, o.raw, shutdown)? else {
+    let Some(tap) = open_tap(node, ns, tap_opts, o.raw, shutdown)? else {
         return Ok(Ending::Interrupted);
     };
+    echo_tap(tap, tap_opts, o, shutdown)
+}
+
+/// Prints the samples of an opened tap (a local one, or a remote one through Zenoh) until
+/// `--count`, `--duration`, Ctrl-C or a closed stdout.
+pub fn echo_tap(
+    mut tap: Box<dyn Tap>,
+    tap_opts: &TapOpts,
+    o: &EchoOptions,
+    shutdown: &Shutdown,
+) -> Result<Ending, CommandError> {
+    check_echo_opts(o)?;
     let mut printed = 0u64;
     let mut bad_field: Option<CommandError> = None;
     let mut closed = false;

@@ -14,6 +14,7 @@ use floe_topic::{info, tap};
 use shared_types::Namespace;
 
 fn main() -> ExitCode {
+    floe_runtime::remote::forward_to_zenoh("topic");
     let cli = Cli::parse();
     let ns = match Namespace::from_arg_or_env(cli.ns.as_deref()) {
         Ok(ns) => ns,

@@ -130,9 +130,21 @@ pub fn stat(
     shutdown: &Shutdown,
 ) -> Result<Ending, CommandError> {
     check_stat_opts(o)?;
-    let Some(mut tap) = open_tap(node, ns, &o.tap, false, shutdown)? else {
+    let Some(tap) = open_tap(node, ns, &o.tap, false, shutdown)? else {
         return Ok(Ending::Interrupted);
     };
+    stat_tap(tap, o, kind, shutdown)
+}
+
+/// Reports on an opened tap (a local one, or a remote one through Zenoh) every
+/// `--interval` until `--duration`, Ctrl-C or a closed stdout.
+pub fn stat_tap(
+    mut tap: Box<dyn Tap>,
+    o: &StatOpts,
+    kind: StatKind,
+    shutdown: &Shutdown,
+) -> Result<Ending, CommandError> {
+    check_stat_opts(o)?;
     let size = tap.payload_size();
     let state = RefCell::new(Window {
         arrivals: Arrivals::new(o.window),

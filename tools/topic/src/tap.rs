@@ -82,6 +82,8 @@ pub enum TapError {
     },
     /// A raw tap could not be opened.
     Raw(TapOpenError),
+    /// A remote tap (through Zenoh) could not be opened.
+    Remote(String),
 }
 
 impl From<DiscoveryError> for TapError {
@@ -132,6 +134,7 @@ impl std::fmt::Display for TapError {
                 path.ns
             ),
             TapError::Raw(e) => write!(f, "cannot open a raw tap: {e}"),
+            TapError::Remote(e) => f.write_str(e),
         }
     }
 }
@@ -143,7 +146,9 @@ impl std::error::Error for TapError {
             TapError::Open(e) => e.source(),
             TapError::Receive(e) => e.source(),
             TapError::Raw(e) => Some(e),
-            TapError::UnknownType { .. } | TapError::NoSuchTopic { .. } => None,
+            TapError::UnknownType { .. } | TapError::NoSuchTopic { .. } | TapError::Remote(_) => {
+                None
+            }
         }
     }
 }
@@ -164,9 +169,10 @@ pub struct TypedTap<T: Codec> {
     sub: Subscriber<T>,
 }
 
-struct Typed<'a, T: Codec>(&'a T);
+/// A decoded sample as a [`SampleView`] (for taps that decode samples themselves).
+pub struct TypedView<'a, T: Codec>(pub &'a T);
 
-impl<T: Codec> SampleView for Typed<'_, T> {
+impl<T: Codec> SampleView for TypedView<'_, T> {
     fn header(&self) -> Header {
         *self.0.header()
     }
@@ -209,7 +215,7 @@ impl<T: Codec> Tap for TypedTap<T> {
     fn drain(&mut self, sink: &mut dyn FnMut(&dyn SampleView)) -> Result<usize, TapError> {
         let mut n = 0;
         while let Some(s) = self.sub.receive()? {
-            sink(&Typed(&*s));
+            sink(&TypedView(&*s));
             n += 1;
         }
         Ok(n)

@@ -1,54 +1,39 @@
 //! `floe-estop` (run as `floe estop`): engage or release the drive's latching e-stop.
+//! `floe estop --zenoh ENDPOINT on` sends it to a remote robot through its bridge (it runs
+//! `floe-zenoh estop`).
 
 use std::process::ExitCode;
-use std::time::Duration;
 
-use clap::{Parser, ValueEnum};
-use floe_runtime::control::{ControlSent, send_control};
-use shared_types::{EStop, Header, monotonic_ns};
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum Command {
-    /// Stop the wheels now and hold them until released.
-    On,
-    /// Release the e-stop.
-    Off,
-}
+use clap::Parser;
+use floe_runtime::control::{EStopArgs, send_control};
+use shared_types::{Header, monotonic_ns};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "floe estop",
     version,
-    about = "Engage or release the latching e-stop of a running stack"
+    about = "Engage or release the latching e-stop of a running stack",
+    after_help = "Across the network: floe estop --zenoh tcp/HOST:7447 --ns NS on sends it through the robot's bridge."
 )]
 struct Args {
-    command: Command,
+    #[command(flatten)]
+    estop: EStopArgs,
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
-    /// Keep the publisher up this long so late subscribers get it too, seconds.
-    #[arg(long, default_value_t = 1.0, value_parser = floe_runtime::seconds_f64, allow_negative_numbers = true)]
-    hold: f64,
 }
 
 fn main() -> ExitCode {
+    floe_runtime::remote::forward_to_zenoh("estop");
     let args = Args::parse();
-    let run = || -> Result<ControlSent, String> {
-        if !(args.hold.is_finite() && (0.0..=3600.0).contains(&args.hold)) {
-            return Err(format!(
-                "--hold must be between 0 and 3600 s, got {}",
-                args.hold
-            ));
-        }
-        let ns = args.ns.namespace().map_err(|e| e.to_string())?;
-        let header = Header::at(monotonic_ns());
-        let sample = match args.command {
-            Command::On => EStop::engage(header),
-            Command::Off => EStop::release(header),
-        };
-        let hold = Duration::from_secs_f64(args.hold);
-        send_control("floe-estop", ns, &sample, hold).map_err(|e| e.to_string())
-    };
-    match run() {
+    let sample = args.estop.sample(Header::at(monotonic_ns()));
+    let sent = args
+        .ns
+        .namespace()
+        .map_err(|e| e.to_string())
+        .and_then(|ns| {
+            send_control("floe-estop", ns, &sample, args.estop.hold).map_err(|e| e.to_string())
+        });
+    match sent {
         Ok(sent) if sent.subscribers > 0 => ExitCode::SUCCESS,
         Ok(_) => {
             eprintln!("floe estop: warning: no floe-drive subscribed to estop in this namespace");

@@ -3,71 +3,41 @@
 //! `floe goal X Y` publishes a goal in the world frame (metres) on the `goal` topic; the
 //! policy drives to the newest goal, stops on arrival (with `--hold-at-goal`, as on the
 //! robot) and waits for the next. `floe goal --clear` stops the robot where it is.
+//! `floe goal --zenoh ENDPOINT X Y` sends it to a remote robot through its bridge (it runs
+//! `floe-zenoh goal`).
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use clap::Parser;
-use floe_runtime::control::send_control;
-use shared_types::{Goal, Header, monotonic_ns};
-
-/// Largest coordinate accepted, metres: far beyond any map floe builds, small enough that
-/// no arithmetic on it overflows into infinity.
-const MAX_COORDINATE_M: f64 = 1.0e6;
+use floe_runtime::control::{GoalArgs, send_control};
+use shared_types::{Header, monotonic_ns};
 
 #[derive(Parser, Debug)]
 #[command(
     name = "floe goal",
     version,
-    about = "Give a running stack its next goal (world frame, metres), or clear it"
+    about = "Give a running stack its next goal (world frame, metres), or clear it",
+    after_help = "Across the network: floe goal --zenoh tcp/HOST:7447 --ns NS X Y sends it through the robot's bridge."
 )]
 #[command(allow_negative_numbers = true)]
 struct Args {
-    /// Goal x, metres.
-    #[arg(required_unless_present = "clear", value_parser = coordinate)]
-    x: Option<f64>,
-    /// Goal y, metres.
-    #[arg(required_unless_present = "clear", value_parser = coordinate)]
-    y: Option<f64>,
-    /// No goal: the robot stops where it is and waits for the next one.
-    #[arg(long, conflicts_with_all = ["x", "y"])]
-    clear: bool,
+    #[command(flatten)]
+    goal: GoalArgs,
     #[command(flatten)]
     ns: floe_runtime::NamespaceArg,
-    /// Keep the publisher up this long so late subscribers get it too, seconds.
-    #[arg(long, default_value = "1", value_parser = floe_runtime::seconds)]
-    hold: Duration,
-}
-
-/// A finite coordinate within +-[`MAX_COORDINATE_M`].
-fn coordinate(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?} is not a number"))?;
-    if !v.is_finite() {
-        return Err(format!(
-            "{s:?} is not finite: a goal needs finite coordinates"
-        ));
-    }
-    if v.abs() > MAX_COORDINATE_M {
-        return Err(format!("{v} m is beyond +-{MAX_COORDINATE_M} m"));
-    }
-    Ok(v)
 }
 
 fn main() -> ExitCode {
+    floe_runtime::remote::forward_to_zenoh("goal");
     let args = Args::parse();
-    let header = Header::at(monotonic_ns());
-    let goal = match (args.clear, args.x, args.y) {
-        (false, Some(x), Some(y)) => Goal::at(header, x, y),
-        _ => Goal::cleared(header),
-    };
+    let goal = args.goal.sample(Header::at(monotonic_ns()));
     let sent = args
         .ns
         .namespace()
         .map_err(|e| e.to_string())
-        .and_then(|ns| send_control("floe-goal", ns, &goal, args.hold).map_err(|e| e.to_string()));
+        .and_then(|ns| {
+            send_control("floe-goal", ns, &goal, args.goal.hold).map_err(|e| e.to_string())
+        });
     match sent {
         Ok(s) if s.subscribers > 0 => ExitCode::SUCCESS,
         Ok(_) => {
