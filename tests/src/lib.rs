@@ -13,8 +13,10 @@
 
 mod background;
 mod largest_alloc;
+mod pace;
 pub use background::Background;
 pub use largest_alloc::{LargestAlloc, largest_allocation, reset_largest_allocation};
+pub use pace::{MAX_PAUSE, Pace};
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -323,6 +323,91 @@ fn bad_flags_and_names_are_refused() {
         &["cannot serve on", &addr],
     );
     refused(&["up", "--view", "8765", "--headless"], &["--view"]);
+    // the Zenoh bridge and the tools across the network
+    refused(&["bridge", "--ns", &ns, "--rate", "lidar=3"], &["lidar"]);
+    refused(
+        &["bridge", "--ns", &ns, "--rate", "grid=0"],
+        &["grid", "0.01"],
+    );
+    refused(&["bridge", "--ns", &ns, "--rate", "grid"], &["TOPIC=HZ"]);
+    refused(
+        &["bridge", "--ns", &ns, "--max-import-hz", "0"],
+        &["--max-import-hz"],
+    );
+    refused(&["bridge", "--ns", &ns, "--poll-ms", "500"], &["--poll-ms"]);
+    refused(
+        &["bridge", "--ns", &ns, "--mirror", "bad ns!"],
+        &["namespace"],
+    );
+    refused(
+        &[
+            "bridge",
+            "--ns",
+            &ns,
+            "--mirror",
+            &ns,
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ],
+        &["--mirror"],
+    );
+    refused(
+        &["bridge", "--ns", &ns, "--zenoh-config", "/no/such.json5"],
+        &["/no/such.json5"],
+    );
+    let dir = temp_dir("bad-zenoh");
+    let config = dir.path().join("zenoh.json5");
+    std::fs::write(&config, "{ mode: \"peer\", listen: ").unwrap();
+    let config = config.display().to_string();
+    refused(
+        &["bridge", "--ns", &ns, "--zenoh-config", &config],
+        &[&config],
+    );
+    refused(
+        &["bridge", "--ns", &ns, "--connect", "nonsense"],
+        &["nonsense"],
+    );
+    refused(
+        &[
+            "bridge",
+            "--ns",
+            &ns,
+            "--listen",
+            &format!("tcp/{addr}"),
+            "--duration",
+            "5",
+        ],
+        &["cannot open the Zenoh session"],
+    );
+    refused(&["topic", "list", "--zenoh", "nonsense"], &["nonsense"]);
+    refused(
+        &["topic", "info", "scan", "--zenoh", "tcp/127.0.0.1:1"],
+        &["floe topic list --zenoh"],
+    );
+    refused(
+        &["topic", "echo", "scna", "--zenoh", "tcp/127.0.0.1:1"],
+        &["scna"],
+    );
+    refused(
+        &["topic", "list", "--rate", "--zenoh", "tcp/127.0.0.1:1"],
+        &["--rate"],
+    );
+    refused(
+        &[
+            "goal",
+            "--zenoh",
+            "tcp/127.0.0.1:1",
+            "--ns",
+            &ns,
+            "nan",
+            "1",
+        ],
+        &["not finite"],
+    );
+    refused(
+        &["estop", "--zenoh", "tcp/127.0.0.1:1", "--ns", &ns, "maybe"],
+        &["maybe"],
+    );
 }
 
 /// Every duration, interval and speed flag is read by one bounded parser: absurd, negative

@@ -7,9 +7,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use floe_foxglove_client::{Event, FoxgloveClient};
-use floe_tests::{Processes, signal, wait_until};
+use floe_tests::{Pace, Processes, signal, wait_until};
 use serde_json::Value;
-use shared_types::{Action, FloeNode, Goal, Namespace, Pose2D, Topic};
+use shared_types::{FloeNode, Goal, Namespace, Pose2D, Topic};
 
 /// A 6 m x 3 m room, no obstacles, one person standing in a corner (the robot's goals
 /// come from the client).
@@ -234,7 +234,7 @@ fn goals_from_foxglove_reach_the_stack_and_bad_ones_are_refused() {
         .unwrap();
     let goals = node.subscriber_on::<Goal>(Topic::Goal).unwrap();
     let truth = node.subscriber_on::<Pose2D>(Topic::GroundTruth).unwrap();
-    let actions = node.subscriber_on::<Action>(Topic::Action).unwrap();
+    let mut pace = Pace::new(&node, &p.ns);
 
     let mut c = connect(port);
     let caps = c.server_info["capabilities"]
@@ -327,47 +327,17 @@ fn goals_from_foxglove_reach_the_stack_and_bad_ones_are_refused() {
     );
 
     // killing the client and then the view never disturbs the stack: no gap in its actions
-    let mut last_seq = None;
-    let mut gaps = 0;
-    let mut longest = Duration::ZERO;
-    let mut last_at = Instant::now();
-    let mut drain = |gaps: &mut u64, longest: &mut Duration| {
-        while let Some(a) = actions.receive().unwrap() {
-            if let Some(prev) = last_seq {
-                *gaps += a.header.seq - prev - 1;
-            }
-            last_seq = Some(a.header.seq);
-            *longest = (*longest).max(last_at.elapsed());
-            last_at = Instant::now();
-        }
-    };
-    while actions.receive().unwrap().is_some() {}
+    pace.restart();
     drop(c); // the client vanishes without a close frame
-    let until = Instant::now() + Duration::from_secs(2);
-    while Instant::now() < until {
-        drain(&mut gaps, &mut longest);
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    pace.watch(Duration::from_secs(2));
     signal(view, "KILL");
-    let until = Instant::now() + Duration::from_secs(2);
-    while Instant::now() < until {
-        drain(&mut gaps, &mut longest);
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    assert!(last_seq.is_some(), "the policy kept deciding");
-    assert_eq!(
-        gaps, 0,
-        "no action lost while the client and the view went away"
-    );
-    assert!(
-        longest < Duration::from_millis(400),
-        "decisions kept their 10 Hz pace (longest gap {longest:?})"
-    );
+    pace.watch(Duration::from_secs(2));
+    pace.assert_undisturbed("the client and the view went away");
     // a new view on the same port serves again (and sweeps the killed one's node)
     p.spawn("floe-view", &["--bind", &bind]);
     let c = connect(port);
     c.close();
-    drop((goals, truth, actions, node));
+    drop((goals, truth, pace, node));
     p.stop_all(Duration::from_secs(10));
 }
 

@@ -24,12 +24,17 @@ pub enum Section {
     /// realtime x1, interleaved episodes with and without (about a minute; not part of
     /// `all`, needs `floe-view` next to `floe-bench`).
     View,
+    /// The Zenoh bridge's cost: latency of two bridges over loopback TCP beside one
+    /// iceoryx2 hop, throughput where it starts to drop, CPU exporting every topic at
+    /// realtime x1 (about a minute; not part of `all`, needs `floe-zenoh` next to
+    /// `floe-bench`).
+    Bridge,
 }
 
 impl Section {
     /// Whether running `self` includes `part`.
     pub fn includes(self, part: Section) -> bool {
-        self == part || (self == Section::All && part != Section::View)
+        self == part || (self == Section::All && part != Section::View && part != Section::Bridge)
     }
 }
 
@@ -170,6 +175,7 @@ mod tests {
             ("train", Section::Train),
             ("all", Section::All),
             ("view", Section::View),
+            ("bridge", Section::Bridge),
         ] {
             assert_eq!(parse(&[s]).unwrap().section, want);
         }
@@ -205,6 +211,7 @@ mod tests {
         assert!(!Section::Ipc.includes(Section::Sim));
         // the view runs a minute at realtime x1: only when asked for
         assert!(!Section::All.includes(Section::View) && Section::View.includes(Section::View));
+        assert!(!Section::All.includes(Section::Bridge));
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! [`run`] measures what the [`cli::Args`] ask for and returns a [`report::Report`], which
 //! renders as a table ([`report::render`]) and serialises as JSON.
 
+pub mod bridge;
 pub mod cli;
 pub mod compute;
 pub mod ipc;
@@ -42,6 +43,7 @@ fn section_name(s: Section) -> &'static str {
         Section::Train => "train",
         Section::All => "all",
         Section::View => "view",
+        Section::Bridge => "bridge",
     }
 }
 
@@ -72,7 +74,10 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
     let section = args.section;
     // Find the binaries before measuring anything, so a missing one fails at once.
     let dir = procs::bin_dir(args.bin_dir.as_deref())?;
-    let bins = if section.includes(Section::Pipeline) || section.includes(Section::View) {
+    let bins = if section.includes(Section::Pipeline)
+        || section.includes(Section::View)
+        || section.includes(Section::Bridge)
+    {
         Some(Bins::find(&dir)?)
     } else {
         None
@@ -99,6 +104,7 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         policy: None,
         train: None,
         view: None,
+        bridge: None,
         memory: None,
         ipc_costs: None,
         others_cpu_pct: BTreeMap::new(),
@@ -303,6 +309,15 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         );
         report.view = Some(v);
         load("view", since, &mut report);
+    }
+    if let (Some(bins), true) = (&bins, section.includes(Section::Bridge)) {
+        check(stop)?;
+        let since = CpuSnapshot::now();
+        let zenoh_bin = procs::find_bin(&dir, "floe-zenoh")?;
+        let b = bridge::measure(bins, &zenoh_bin, args.quick, tmp.path(), stop)
+            .map_err(|e| format!("bridge: {e}"))?;
+        report.bridge = Some(b);
+        load("bridge", since, &mut report);
     }
     report.duration_s = started.elapsed().as_secs_f64();
     report.targets = report::targets(&report);

@@ -69,6 +69,8 @@ pub struct Report {
     pub train: Option<TrainFigures>,
     /// The live view's cost (`floe bench view`).
     pub view: Option<crate::view::ViewFigures>,
+    /// The Zenoh bridge's cost (`floe bench bridge`).
+    pub bridge: Option<crate::bridge::BridgeFigures>,
     pub memory: Option<Vec<MemoryRow>>,
     /// What floe's ports pay beyond raw iceoryx2 per hop in poll mode (in one process).
     pub ipc_costs: Option<HopCosts>,
@@ -649,6 +651,9 @@ pub fn render(r: &Report) -> String {
             1,
         ));
     }
+    if let Some(b) = &r.bridge {
+        render_bridge(&mut out, b);
+    }
     if !r.targets.is_empty() {
         let _ = writeln!(out, "\nTargets");
         let t: Vec<Vec<String>> = r
@@ -676,6 +681,80 @@ pub fn render(r: &Report) -> String {
         out.push_str(&table(&["", "", "", ""], &t, 2));
     }
     out
+}
+
+fn render_bridge(out: &mut String, b: &crate::bridge::BridgeFigures) {
+    let _ = writeln!(
+        out,
+        "\nAcross machines: two floe bridges (export, mirror) over loopback TCP, beside one iceoryx2 hop from the same publications"
+    );
+    let row = |what: &str, iox: &crate::stats::Quantiles, zb: &crate::stats::Quantiles| {
+        vec![
+            what.to_string(),
+            format!("{} / {}", fmt_us(iox.p50_us), fmt_us(iox.p99_us)),
+            format!("{} / {}", fmt_us(zb.p50_us), fmt_us(zb.p99_us)),
+            fmt_ratio(ratio(zb.p50_us, iox.p50_us)),
+            zb.samples.to_string(),
+        ]
+    };
+    let t = vec![
+        row(
+            "scan (1,480 B, 50 Hz)",
+            &b.scan_iceoryx2,
+            &b.scan_through_bridges,
+        ),
+        row(
+            "grid (64 KiB, 10 Hz)",
+            &b.grid_iceoryx2,
+            &b.grid_through_bridges,
+        ),
+    ];
+    out.push_str(&table(
+        &[
+            "stamp -> received, us",
+            "iceoryx2 p50 / p99",
+            "bridges p50 / p99",
+            "p50 ratio",
+            "samples",
+        ],
+        &t,
+        1,
+    ));
+    let t = vec![vec![
+        format!("every topic at realtime x1 ({:.0} s episodes)", b.episode_s),
+        format!("{:.1}", b.exporter_cpu_pct_median),
+        format!("{:.1}", b.mirror_cpu_pct_median),
+    ]];
+    out.push_str(&table(
+        &["CPU, % of one core (median)", "exporter", "mirror"],
+        &t,
+        1,
+    ));
+    let t: Vec<Vec<String>> = b
+        .throughput
+        .iter()
+        .map(|p| {
+            vec![
+                format!("{:.0}", p.rate_hz),
+                p.sent.to_string(),
+                p.received.to_string(),
+                format!("{:.1}", p.delivered_pct),
+            ]
+        })
+        .collect();
+    out.push_str(&table(
+        &["scans/s sent", "sent", "arrived", "delivered %"],
+        &t,
+        1,
+    ));
+    let _ = writeln!(
+        out,
+        "drops start at: {}",
+        b.drops_from_hz
+            .map_or("none up to the highest rate".to_string(), |r| format!(
+                "{r:.0} scans/s"
+            ))
+    );
 }
 
 #[cfg(test)]
@@ -762,6 +841,7 @@ pub(crate) mod tests {
             }),
             train: None,
             view: None,
+            bridge: None,
             memory: Some(vec![MemoryRow {
                 process: "floe-sim".into(),
                 rss_kib: Some(4096),

@@ -79,7 +79,8 @@ pub fn cpu_ticks(stat: &str) -> Option<u64> {
     Some(utime + stime)
 }
 
-fn process_cpu_s(pid: u32) -> Option<f64> {
+/// The CPU time (user + system) process `pid` has used, seconds.
+pub fn process_cpu_s(pid: u32) -> Option<f64> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     // SAFETY: sysconf(3) has no memory effects.
     let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };

@@ -269,7 +269,7 @@ pub fn run(
         move |e: zenoh::Error| BridgeError::Declare {
             what,
             key,
-            error: e.to_string(),
+            error: crate::session::error_text(&e),
         }
     };
 
@@ -527,7 +527,7 @@ fn open_export(
         .map_err(|err| BridgeError::Declare {
             what: "a publisher on",
             key: e.key.clone(),
-            error: err.to_string(),
+            error: crate::session::error_text(&err),
         })?;
     e.tap = Some(tap);
     e.publisher = Some(publisher);

@@ -41,6 +41,7 @@ compile_error!("floe's wire layout is little-endian: the bridge runs on little-e
 pub mod bridge;
 pub mod check;
 pub mod key;
+pub mod layout;
 pub mod rate;
 pub mod remote;
 pub mod session;

@@ -16,7 +16,7 @@ use floe_topic::report::{StatKind, stat_tap};
 use floe_zenoh::bridge::{self, BridgeOptions};
 use floe_zenoh::rate::Rates;
 use floe_zenoh::remote::{RemoteTaps, ZenohTap, list_bridges, send_command};
-use floe_zenoh::session::{BridgeZenoh, ToolZenoh, open};
+use floe_zenoh::session::{BridgeZenoh, ToolZenoh, error_text, open};
 use shared_types::{Header, Namespace, ServicePath, Topic, TopicSample, monotonic_ns};
 
 #[derive(Parser, Debug)]
@@ -228,10 +228,10 @@ fn run_bridge(a: &BridgeArgs, shutdown: &Shutdown) -> anyhow::Result<ExitCode> {
         ),
         None => eprintln!(
             "floe bridge: exporting namespace {ns} to floe/{ns}/* (listening on {}; Zenoh id {zid}){}",
-            if listen.is_empty() {
-                "nothing".to_owned()
-            } else {
-                listen.join(", ")
+            match (&a.zenoh.zenoh_config, listen.is_empty()) {
+                (_, false) => listen.join(", "),
+                (Some(file), true) => format!("the endpoints of {}", file.display()),
+                (None, true) => "nothing".to_owned(),
             },
             if opts.import {
                 "; goal and estop taken in"
@@ -273,27 +273,30 @@ fn run_topic(a: RemoteTopic, shutdown: &Shutdown) -> anyhow::Result<ExitCode> {
     }
     let ns_filter = a.ns.as_deref().map(Namespace::new).transpose()?;
     let ns = Namespace::from_arg_or_env(a.ns.as_deref())?;
+    // what cannot work through Zenoh is refused before connecting
+    match &a.command {
+        TopicCommand::List { rate: true, .. } => anyhow::bail!(
+            "--rate is not measured through Zenoh: use floe topic hz --zenoh ... TOPIC"
+        ),
+        TopicCommand::Info { .. } => anyhow::bail!(
+            "floe topic info needs the robot's shared memory: through Zenoh, floe topic list --zenoh shows each topic's type, size and ports"
+        ),
+        TopicCommand::Echo { tap, .. } => {
+            floe_topic::follow::check_tap_opts(tap)?;
+        }
+        TopicCommand::Hz(o) | TopicCommand::Delay(o) | TopicCommand::Bw(o) => {
+            floe_topic::report::check_stat_opts(o)?;
+            floe_topic::follow::check_tap_opts(&o.tap)?;
+        }
+        TopicCommand::List { .. } => {}
+    }
     let session = open(a.zenoh.config()?)?;
     let ending = match a.command {
-        TopicCommand::List {
-            all_ns: _,
-            rate,
-            rate_window: _,
-            json,
-        } => {
-            if rate {
-                anyhow::bail!(
-                    "--rate is not measured through Zenoh: use floe topic hz --zenoh ... TOPIC"
-                );
-            }
+        TopicCommand::List { json, .. } => {
             list(&session, ns_filter, json, &a.zenoh.zenoh)?;
             Ending::Finished
         }
-        TopicCommand::Info { .. } => {
-            anyhow::bail!(
-                "floe topic info needs the robot's shared memory: through Zenoh, floe topic list --zenoh shows each topic's type, size and ports"
-            )
-        }
+        TopicCommand::Info { .. } => Ending::Finished,
         TopicCommand::Echo {
             tap,
             count,
@@ -303,7 +306,7 @@ fn run_topic(a: RemoteTopic, shutdown: &Shutdown) -> anyhow::Result<ExitCode> {
         } => {
             let topic = floe_topic::follow::check_tap_opts(&tap)?;
             let remote = ZenohTap::open(&session, ServicePath { ns, topic }, raw)
-                .map_err(|e| anyhow::anyhow!("cannot subscribe: {e}"))?;
+                .map_err(|e| anyhow::anyhow!("cannot subscribe: {}", error_text(&e)))?;
             let o = EchoOptions {
                 count,
                 json,
@@ -332,7 +335,7 @@ fn stat(
 ) -> anyhow::Result<Ending> {
     let topic = floe_topic::follow::check_tap_opts(&o.tap)?;
     let remote = ZenohTap::open(session, ServicePath { ns, topic }, false)
-        .map_err(|e| anyhow::anyhow!("cannot subscribe: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("cannot subscribe: {}", error_text(&e)))?;
     Ok(stat_tap(Box::new(remote), o, kind, shutdown)?)
 }
 
@@ -343,7 +346,7 @@ fn list(
     endpoints: &[String],
 ) -> anyhow::Result<()> {
     let mut bridges = list_bridges(session, Duration::from_secs(2))
-        .map_err(|e| anyhow::anyhow!("cannot ask the bridges: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("cannot ask the bridges: {}", error_text(&e)))?;
     if let Some(ns) = ns {
         bridges.retain(|b| b.namespace == ns.as_str());
     }
@@ -407,7 +410,7 @@ fn command<T: TopicSample>(
     let ns = ns.namespace()?;
     let session = open(zenoh.config()?)?;
     let matched = send_command(&session, &ns, sample, MATCH_WAIT.max(hold))
-        .map_err(|e| anyhow::anyhow!("cannot send through Zenoh: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("cannot send through Zenoh: {}", error_text(&e)))?;
     let _ = session.close().wait_close();
     if matched {
         Ok(ExitCode::SUCCESS)

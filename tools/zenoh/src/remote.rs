@@ -295,8 +295,9 @@ impl TapSource for RemoteTaps<'_> {
             .map(|t| Box::new(t) as Box<dyn Tap>)
             .map_err(|e| {
                 TapError::Remote(format!(
-                    "cannot subscribe to {}: {e}",
-                    key::topic_key(&self.ns, topic)
+                    "cannot subscribe to {}: {}",
+                    key::topic_key(&self.ns, topic),
+                    crate::session::error_text(&e)
                 ))
             })
     }

@@ -15,6 +15,11 @@
 //! let config = z.config(true).unwrap();
 //! assert!(config.to_string().contains("tcp/127.0.0.1:7447"));
 //! assert_eq!(z.mode, ZenohMode::Peer);
+//!
+//! let report = "zenoh.json5:  --> 1:25\n  |\n1 | { mode: \"peer\", listen: \n  |   ^---\n  = expected array";
+//! assert_eq!(floe_zenoh::session::parse_report(report), (Some((1, 25)), "expected array".into()));
+//! let e = "Unable to connect. Timeout! at /src/zenoh/orchestrator.rs:388.";
+//! assert_eq!(floe_zenoh::session::error_text(&e), "Unable to connect. Timeout!");
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -47,8 +52,10 @@ impl ZenohMode {
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
     /// The configuration file could not be read.
-    #[error("cannot read the Zenoh configuration {path}: {error}")]
+    #[error("cannot read the Zenoh configuration {}{error}", place(path, *at))]
     File {
+        /// Line and column of the fault, when the parser names them.
+        at: Option<(u32, u32)>,
         /// The file.
         path: PathBuf,
         /// Zenoh's words.
@@ -90,11 +97,81 @@ pub struct BridgeZenoh {
     pub zenoh_config: Option<PathBuf>,
 }
 
+/// Zenoh's words for an error, without the source location it appends (` at
+/// /path/to/zenoh/src/file.rs:123.`).
+pub fn error_text(e: &dyn std::fmt::Display) -> String {
+    let mut text = e.to_string();
+    // every " at <path>.rs:<line>." Zenoh appends, wherever it is (nested errors too)
+    while let Some(i) = text.find(" at /").or_else(|| text.find(" at C:")) {
+        let rest = &text[i + 4..];
+        let token_end = rest.find(char::is_whitespace).unwrap_or(rest.len());
+        let token = &rest[..token_end];
+        let Some(rs) = token.find(".rs:") else { break };
+        let digits = token[rs + 4..]
+            .chars()
+            .take_while(char::is_ascii_digit)
+            .count();
+        let mut end = i + 4 + rs + 4 + digits;
+        if text[end..].starts_with('.') {
+            end += 1;
+        }
+        text.replace_range(i..end, "");
+    }
+    text
+}
+
+fn place(path: &Path, at: Option<(u32, u32)>) -> String {
+    match at {
+        Some((line, col)) => format!("{}:{line}:{col}: ", path.display()),
+        None => format!("{}: ", path.display()),
+    }
+}
+
+/// Zenoh's report of a configuration error as a position (line, column) and one line:
+/// a JSON5 parser's several lines (` --> L:C`, the source line, a caret, `= what`), or a
+/// deserializer's `Message { msg: "...", location: Some(Location { line: L, column: C }) }`.
+pub fn parse_report(text: &str) -> (Option<(u32, u32)>, String) {
+    if let Some(start) = text.find("msg: \"") {
+        let rest = &text[start + 6..];
+        let msg = rest.split("\", location").next().unwrap_or(rest);
+        let msg = error_text(&msg.trim_end_matches('"').replace("\\\"", "\""));
+        let number = |key: &str| -> Option<u32> {
+            let after = &rest[rest.find(key)? + key.len()..];
+            after
+                .split(|c: char| !c.is_ascii_digit())
+                .next()?
+                .parse()
+                .ok()
+        };
+        let at = number("line: ").zip(number("column: "));
+        return (at, msg);
+    }
+    let at = text.lines().find_map(|l| {
+        let (line, col) = l.split_once("--> ")?.1.split_once(':')?;
+        Some((line.trim().parse().ok()?, col.trim().parse().ok()?))
+    });
+    let what = text
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("= "))
+        .map(|w| error_text(&w));
+    match (at, what) {
+        (Some(at), Some(what)) => (Some(at), what),
+        _ => (
+            None,
+            error_text(&text.split_whitespace().collect::<Vec<_>>().join(" ")),
+        ),
+    }
+}
+
 fn base_config(file: Option<&Path>) -> Result<Config, SessionError> {
     match file {
-        Some(path) => Config::from_file(path).map_err(|e| SessionError::File {
-            path: path.to_path_buf(),
-            error: e.to_string(),
+        Some(path) => Config::from_file(path).map_err(|e| {
+            let (at, error) = parse_report(&e.to_string());
+            SessionError::File {
+                at,
+                path: path.to_path_buf(),
+                error,
+            }
         }),
         None => Ok(Config::default()),
     }
@@ -112,7 +189,8 @@ fn set(
         .map_err(|e| SessionError::Setting {
             flag,
             value: value.to_owned(),
-            error: e.to_string(),
+            // the position is in the JSON floe wrote for the flag: not the user's
+            error: parse_report(&e.to_string()).1,
         })
 }
 
@@ -240,5 +318,5 @@ impl ToolZenoh {
 pub fn open(config: Config) -> Result<Session, SessionError> {
     zenoh::open(config)
         .wait()
-        .map_err(|e| SessionError::Open(e.to_string()))
+        .map_err(|e| SessionError::Open(error_text(&e)))
 }

@@ -6,11 +6,11 @@
 use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
-use floe_tests::{Processes, signal, wait_until};
+use floe_tests::{Pace, Processes, signal, wait_until};
 use serde_json::Value;
 use shared_types::{
-    Action, EStop, FloeNode, Goal, Header, LaserScan, Namespace, Pod, Publisher, ServicePath,
-    Subscriber, Topic, TopicSample, TopicVisitor,
+    EStop, FloeNode, Goal, Header, LaserScan, Namespace, Pod, Publisher, ServicePath, Subscriber,
+    Topic, TopicSample, TopicVisitor,
 };
 use zenoh::Wait;
 
@@ -204,64 +204,6 @@ fn every_topic_arrives_bit_for_bit_through_two_bridges() {
         stops.iter().all(|(_, code)| *code == Some(0)),
         "both bridges exit 0 on SIGINT: {stops:?}"
     );
-}
-
-/// The policy's decisions as a tap sees them: sequence gaps and the longest pause.
-struct Pace {
-    rx: Subscriber<Action>,
-    last_seq: Option<u64>,
-    last_at: Instant,
-    gaps: u64,
-    longest: Duration,
-}
-
-impl Pace {
-    fn new(node: &FloeNode, ns: &str) -> Self {
-        let rx = node
-            .tap::<Action>(ServicePath {
-                ns: Namespace::new(ns).unwrap(),
-                topic: Topic::Action,
-            })
-            .unwrap();
-        Self {
-            rx,
-            last_seq: None,
-            last_at: Instant::now(),
-            gaps: 0,
-            longest: Duration::ZERO,
-        }
-    }
-
-    /// Takes what arrived; the pause counts only once decisions flow.
-    fn drain(&mut self) {
-        while let Some(a) = self.rx.receive().unwrap() {
-            if let Some(prev) = self.last_seq {
-                self.gaps += a.header.seq.saturating_sub(prev + 1);
-                self.longest = self.longest.max(self.last_at.elapsed());
-            }
-            self.last_seq = Some(a.header.seq);
-            self.last_at = Instant::now();
-        }
-    }
-
-    /// Watches for `d`.
-    fn watch(&mut self, d: Duration) {
-        let until = Instant::now() + d;
-        while Instant::now() < until {
-            self.drain();
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-
-    fn assert_undisturbed(&self, what: &str) {
-        assert!(self.last_seq.is_some(), "the policy decided ({what})");
-        assert_eq!(self.gaps, 0, "no decision lost while {what}");
-        assert!(
-            self.longest < Duration::from_millis(400),
-            "decisions kept their 10 Hz pace while {what} (longest pause {:?})",
-            self.longest
-        );
-    }
 }
 
 fn zenoh_peer(port: u16) -> zenoh::Session {
