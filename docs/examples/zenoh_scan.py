@@ -1,6 +1,6 @@
 """Read a floe robot's scans through its Zenoh bridge, in plain Python.
 
-    pip install eclipse-zenoh==1.10.*
+    pip install "eclipse-zenoh==1.10.*"
     python3 zenoh_scan.py --connect tcp/ROBOT:7447 --ns default --count 5
 
 A sample on `floe/<ns>/scan` is the `floe::LaserScan::v1` struct's 1,480 bytes,
@@ -15,6 +15,7 @@ import json
 import math
 import queue
 import struct
+import sys
 
 import zenoh
 
@@ -40,11 +41,18 @@ def decode_scan(payload: bytes) -> dict:
     }
 
 
-def main() -> None:
+def range_at(scan: dict, bearing_rad: float) -> float:
+    """The range of the beam nearest `bearing_rad` (robot frame, 0 = straight ahead)."""
+    i = round((bearing_rad - scan["angle_min"]) / scan["angle_increment"])
+    return scan["ranges"][i % len(scan["ranges"])]
+
+
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--connect", required=True, help="the bridge, e.g. tcp/robot:7447")
     parser.add_argument("--ns", default="default", help="the robot's namespace")
     parser.add_argument("--count", type=int, default=5, help="scans to print")
+    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a scan")
     args = parser.parse_args()
 
     config = zenoh.Config()
@@ -52,20 +60,29 @@ def main() -> None:
     config.insert_json5("connect/endpoints", json.dumps([args.connect]))
     arrived: "queue.Queue[zenoh.Sample]" = queue.Queue()
     with zenoh.open(config) as session:
-        session.declare_subscriber(f"floe/{args.ns}/scan", arrived.put)
+        # keep the subscriber: it lives as long as this name
+        subscriber = session.declare_subscriber(f"floe/{args.ns}/scan", arrived.put)
         printed = 0
         while printed < args.count:
-            sample = arrived.get(timeout=10)
+            try:
+                sample = arrived.get(timeout=args.timeout)
+            except queue.Empty:
+                print(f"no scan of namespace {args.ns} within {args.timeout} s", file=sys.stderr)
+                return 1
             encoding = str(sample.encoding)
             if not encoding.endswith(";" + SCAN_TYPE):
-                print(f"refused: {encoding} is not {SCAN_TYPE}")
+                print(f"refused: {encoding} is not {SCAN_TYPE}", file=sys.stderr)
                 continue
             scan = decode_scan(sample.payload.to_bytes())
-            ahead = scan["ranges"][180]
             returns = sum(1 for r in scan["ranges"] if math.isfinite(r))
-            print(f"scan {scan['seq']}: {ahead:.2f} m straight ahead, {returns} of 360 beams returned")
+            print(
+                f"scan {scan['seq']}: {range_at(scan, 0.0):.2f} m straight ahead, "
+                f"{returns} of 360 beams returned"
+            )
             printed += 1
+        subscriber.undeclare()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

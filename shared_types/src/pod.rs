@@ -83,7 +83,7 @@ unsafe impl Pod for crate::EStop {}
 unsafe impl Pod for crate::Pose2D {}
 // 24 + two f64 = 40 bytes.
 unsafe impl Pod for crate::Goal {}
-// 24 + two u32 + u64 + four f64 = 96 bytes.
+// 24 + two u32 + u64 + seven f64 = 96 bytes.
 unsafe impl Pod for crate::EpisodeStatus {}
 // 24 + two u32, f32, u32, two f64, 65,536 i8 = 65,592 bytes.
 unsafe impl Pod for crate::OccupancyGrid {}

@@ -39,11 +39,11 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-const PACKAGES: [&str; 12] = [
+// The binaries of other packages (floe-zenoh, floe-topic, floe-record) are built by
+// `cargo test --workspace` for those packages' own integration tests; listing them here
+// would build them again for another feature selection (zenoh twice, minutes of CI).
+const PACKAGES: [&str; 9] = [
     "floe-lidar",
-    "floe-zenoh",
-    "floe-topic",
-    "floe-bag",
     "floe-view",
     "floe-sim",
     "floe-drive",
@@ -84,7 +84,7 @@ pub fn bin(name: &str) -> PathBuf {
     let path = target_dir().join(name);
     assert!(
         path.exists(),
-        "no binary {name} in {} after building {PACKAGES:?}",
+        "no binary {name} in {} after building {PACKAGES:?} (run the workspace's tests, or cargo build -p the package of {name})",
         target_dir().display()
     );
     path

@@ -54,6 +54,9 @@ impl Pace {
     pub fn restart(&mut self) {
         while self.rx.receive().expect("receive an action").is_some() {}
         self.last_seq = None;
+        self.last_at = Instant::now();
+        self.gaps = 0;
+        self.longest = Duration::ZERO;
     }
 
     /// Watches for `d`.
@@ -69,10 +72,11 @@ impl Pace {
     pub fn assert_undisturbed(&self, what: &str) {
         assert!(self.last_seq.is_some(), "the policy decided ({what})");
         assert_eq!(self.gaps, 0, "no decision lost while {what}");
+        // the pause still going on counts too: a stack that stopped deciding is disturbed
+        let longest = self.longest.max(self.last_at.elapsed());
         assert!(
-            self.longest < MAX_PAUSE,
-            "decisions kept their 10 Hz pace while {what} (longest pause {:?})",
-            self.longest
+            longest < MAX_PAUSE,
+            "decisions kept their 10 Hz pace while {what} (longest pause {longest:?})"
         );
     }
 }

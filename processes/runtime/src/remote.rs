@@ -10,7 +10,9 @@
 //! let args = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
 //! assert!(asks_for_zenoh(&args(&["floe-topic", "list", "--zenoh", "tcp/robot:7447"])));
 //! assert!(asks_for_zenoh(&args(&["floe-goal", "--zenoh=tcp/robot:7447", "1", "2"])));
+//! assert!(asks_for_zenoh(&args(&["floe-topic", "list", "--zenoh-config", "tls.json5"])));
 //! assert!(!asks_for_zenoh(&args(&["floe-topic", "echo", "scan"])));
+//! assert!(!asks_for_zenoh(&args(&["floe-topic", "echo", "--zenohx"])));
 //! // after `--`, words are values, not flags
 //! assert!(!asks_for_zenoh(&args(&["floe-topic", "echo", "--", "--zenoh"])));
 //! ```
@@ -21,12 +23,12 @@ use std::path::PathBuf;
 /// The binary that speaks Zenoh.
 pub const ZENOH_BINARY: &str = "floe-zenoh";
 
-/// Whether a command line (program name first) has a `--zenoh` flag.
+/// Whether a command line (program name first) has a `--zenoh` or `--zenoh-config` flag.
 pub fn asks_for_zenoh(args: &[String]) -> bool {
     args.iter()
         .skip(1)
         .take_while(|a| *a != "--")
-        .any(|a| a == "--zenoh" || a.starts_with("--zenoh="))
+        .any(|a| a.starts_with("--zenoh") && (a.len() == 7 || a[7..].starts_with(['=', '-'])))
 }
 
 /// Where `floe-zenoh` is: next to the running binary, else on `PATH`.

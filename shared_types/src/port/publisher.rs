@@ -177,7 +177,8 @@ impl<T: TopicSample> Publisher<T> {
     /// Sends a sample received from elsewhere byte for byte, its header (sequence number and
     /// stamps) included, and wakes the listeners: how a bridge mirrors another stack's topic.
     /// `bytes` must be exactly one `T` ([`SendError::Size`] otherwise); any content is a
-    /// valid `T` ([`Pod`](crate::Pod)), checking values is the caller's job.
+    /// valid `T` ([`Pod`](crate::Pod)), checking values is the caller's job. The sample keeps
+    /// its sender's `seq`, so [`sent()`](Self::sent) does not count it.
     pub fn forward(&self, bytes: &[u8]) -> Result<usize, SendError> {
         if bytes.len() != size_of::<T>() {
             return Err(SendError::Size {
@@ -187,10 +188,19 @@ impl<T: TopicSample> Publisher<T> {
                 found: bytes.len(),
             });
         }
-        // SAFETY: as in `publish_overwrite`: every byte pattern is a valid `T` and the loan's
-        // bytes are initialised; all of them are overwritten below anyway.
-        let mut sample = unsafe { self.loan()?.assume_init() };
-        crate::Pod::as_bytes_mut(&mut *sample).copy_from_slice(bytes);
+        let mut loan = self.loan()?;
+        // SAFETY: `bytes` holds exactly `size_of::<T>()` bytes (checked above) and does not
+        // overlap the loan, which is aligned memory for one `T` in shared memory; after the
+        // copy every byte of it is written, and every byte pattern is a valid `T` (`Pod`),
+        // which is what `assume_init` requires.
+        let sample = unsafe {
+            core::ptr::copy_nonoverlapping(
+                bytes.as_ptr(),
+                loan.as_mut_ptr().cast::<u8>(),
+                size_of::<T>(),
+            );
+            loan.assume_init()
+        };
         sample.send_as_is()
     }
 

@@ -184,7 +184,10 @@ pub fn run(
     let file = File::create(&args.output)
         .map_err(|e| format!("cannot create {}: {e}", args.output.display()))?;
     let me = mcap_err(&args.output);
+    // log times: the stamps on the clock of the machine that took them; publish times:
+    // when this recorder received them, on this machine's clock
     let clock = source.clock();
+    let receive_clock = WallClock::now();
     let mut converter = Converter::new(clock, geometry);
     let recorded: Vec<Topic> = taps.iter().map(|(t, _)| *t).collect();
     let mut writer = RecordingWriter::create(
@@ -224,7 +227,7 @@ pub fn run(
         for c in channels.iter_mut() {
             let topic = c.topic;
             let r = c.tap.drain(&mut |s| {
-                let now = clock.wall_ns(monotonic_ns());
+                let now = receive_clock.wall_ns(monotonic_ns());
                 let Some(sample) = s.sample() else { return };
                 converter.convert(topic, sample, &mut |m| {
                     let bytes = convert::to_bytes(&m.json);

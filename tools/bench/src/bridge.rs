@@ -8,9 +8,11 @@
 //!   publications, straight from namespace A (one iceoryx2 hop to a subscriber in the
 //!   benchmark's own process, the baseline). Both receivers are polled by one thread every
 //!   50 us.
-//! - **CPU**: the exporter's and the mirror's CPU time (`/proc/PID/stat`) over episodes of the
-//!   stack at realtime x1 (paper-case1, the shipped DQN), every topic exported with the
-//!   default rates (the grid at 2 Hz) and mirrored.
+//! - **CPU and the stack's latency**: episodes of the stack at realtime x1 (paper-case1, the
+//!   shipped DQN), alternately without and with the two bridges (every topic exported with
+//!   the default rates, the grid at 2 Hz, and mirrored; the order swapped every pair): the
+//!   exporter's and the mirror's CPU time (`/proc/PID/stat`) over the episode's wall time,
+//!   and the stack's end-to-end latency (floe-sim's summary) with and without.
 //! - **Throughput**: scans at rising rates for a second each; the share that arrives in B.
 //!   The first rate below 99 % is where the bridge starts to drop.
 //!
@@ -34,7 +36,7 @@ use shared_types::{
     monotonic_ns,
 };
 
-use crate::pipeline::{Bins, POLICY, SCENARIO};
+use crate::pipeline::{Bins, E2e, POLICY, SCENARIO, last_e2e};
 use crate::procs::{self, Proc};
 use crate::stats::{self, Quantiles, median};
 use crate::view::process_cpu_s;
@@ -63,8 +65,19 @@ pub struct BridgeFigures {
     pub grid_through_bridges: Quantiles,
     /// Grid: the same, one iceoryx2 hop.
     pub grid_iceoryx2: Quantiles,
-    /// Seconds per CPU episode.
+    /// Seconds per episode of the stack.
     pub episode_s: f64,
+    /// Pairs of episodes (without, with the bridges).
+    pub pairs: u32,
+    /// The stack's e2e latency per episode without the bridges, us.
+    pub e2e_without: Vec<E2e>,
+    /// The same with them.
+    pub e2e_with: Vec<E2e>,
+    /// Medians over the episodes of their p50 and p99, us.
+    pub e2e_p50_without_us: f64,
+    pub e2e_p50_with_us: f64,
+    pub e2e_p99_without_us: f64,
+    pub e2e_p99_with_us: f64,
     /// The exporter's CPU time over wall time per episode, percent of one core.
     pub exporter_cpu_pct: Vec<f64>,
     /// Their median.
@@ -352,7 +365,7 @@ pub fn measure(
     drop((exporter, mirror));
 
     let episode_s = if quick { 8.0 } else { 15.0 };
-    let episodes = if quick { 1 } else { 2 };
+    let pairs = if quick { 1 } else { 2 };
     let mut stack = Stack::builder("bench-bridge")
         .bin_dir(&bins.dir)
         .scenario(SCENARIO)
@@ -370,36 +383,64 @@ pub fn measure(
         .start()
         .map_err(|e| e.to_string())?;
     let mirror_ns = namespace("zb-view")?.to_string();
-    let (exporter, mirror) = bridges(zenoh_bin, stack.namespace(), &mirror_ns, &[], dir)?;
     let mut exporter_cpu = Vec::new();
     let mut mirror_cpu = Vec::new();
-    for k in 0..episodes {
-        let cpu0 = (process_cpu_s(exporter.id()), process_cpu_s(mirror.id()));
-        let t0 = Instant::now();
-        stack
-            .run_episodes(ClockMode::Realtime, 0, 1)
-            .map_err(|e| e.to_string())?;
-        let wall = t0.elapsed().as_secs_f64();
-        let cpu1 = (process_cpu_s(exporter.id()), process_cpu_s(mirror.id()));
-        let share = |a: Option<f64>, b: Option<f64>| match (a, b) {
-            (Some(a), Some(b)) if wall > 0.0 => Ok(100.0 * (b - a) / wall),
-            _ => Err("cannot read a bridge's CPU time".to_string()),
-        };
-        let e = share(cpu0.0, cpu1.0)?;
-        let m = share(cpu0.1, cpu1.1)?;
-        eprintln!(
-            "floe bench: bridge episode {}/{episodes}: exporter CPU {e:.1} %, mirror {m:.1} % of a core",
-            k + 1
-        );
-        exporter_cpu.push(e);
-        mirror_cpu.push(m);
+    let mut without = Vec::new();
+    let mut with = Vec::new();
+    for k in 0..pairs {
+        for bridged in [k % 2 == 1, k % 2 == 0] {
+            if stop.requested() {
+                return Err("interrupted".into());
+            }
+            if !bridged {
+                let run = stack
+                    .run_episodes(ClockMode::Realtime, 0, 1)
+                    .map_err(|e| e.to_string())?;
+                without.push(last_e2e(&run.episodes)?);
+                continue;
+            }
+            let ns = stack.namespace().to_string();
+            let (exporter, mirror) = bridges(zenoh_bin, &ns, &mirror_ns, &[], dir)?;
+            let cpu0 = (process_cpu_s(exporter.id()), process_cpu_s(mirror.id()));
+            let t0 = Instant::now();
+            let run = stack
+                .run_episodes(ClockMode::Realtime, 0, 1)
+                .map_err(|e| e.to_string())?;
+            let wall = t0.elapsed().as_secs_f64();
+            let cpu1 = (process_cpu_s(exporter.id()), process_cpu_s(mirror.id()));
+            drop((exporter, mirror));
+            let share = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(a), Some(b)) if wall > 0.0 => Ok(100.0 * (b - a) / wall),
+                _ => Err("cannot read a bridge's CPU time".to_string()),
+            };
+            let e = share(cpu0.0, cpu1.0)?;
+            let m = share(cpu0.1, cpu1.1)?;
+            let e2e = last_e2e(&run.episodes)?;
+            eprintln!(
+                "floe bench: bridge pair {}/{pairs}: exporter CPU {e:.1} %, mirror {m:.1} % of a core; stack e2e p50 {} us",
+                k + 1,
+                stats::fmt_us(e2e.p50)
+            );
+            exporter_cpu.push(e);
+            mirror_cpu.push(m);
+            with.push(e2e);
+        }
     }
-    drop((exporter, mirror));
     let stopped = stack.stop();
     if let Some(name) = stopped.escalated.first() {
         return Err(format!("{name} did not exit within the grace period"));
     }
+    let med = |xs: &[E2e], f: fn(&E2e) -> f64| {
+        median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
+    };
     Ok(BridgeFigures {
+        pairs,
+        e2e_p50_without_us: med(&without, |e| e.p50),
+        e2e_p50_with_us: med(&with, |e| e.p50),
+        e2e_p99_without_us: med(&without, |e| e.p99),
+        e2e_p99_with_us: med(&with, |e| e.p99),
+        e2e_without: without,
+        e2e_with: with,
         scan_through_bridges: stats::quantiles(&h[0]),
         scan_iceoryx2: stats::quantiles(&h[1]),
         grid_through_bridges: stats::quantiles(&h[2]),

@@ -720,16 +720,32 @@ fn render_bridge(out: &mut String, b: &crate::bridge::BridgeFigures) {
         &t,
         1,
     ));
+    let _ = writeln!(
+        out,
+        "The stack at realtime x1, {} x {:.0} s episodes without and with the bridges (every topic exported and mirrored), interleaved",
+        b.pairs, b.episode_s
+    );
     let t = vec![vec![
-        format!("every topic at realtime x1 ({:.0} s episodes)", b.episode_s),
+        "stack e2e p50 / p99, us (median of episodes)".into(),
+        format!(
+            "{} / {}",
+            fmt_us(b.e2e_p50_without_us),
+            fmt_us(b.e2e_p99_without_us)
+        ),
+        format!(
+            "{} / {}",
+            fmt_us(b.e2e_p50_with_us),
+            fmt_us(b.e2e_p99_with_us)
+        ),
+        fmt_ratio(ratio(b.e2e_p50_with_us, b.e2e_p50_without_us)),
+    ]];
+    out.push_str(&table(&["", "without", "with", "with / without"], &t, 1));
+    let t = vec![vec![
+        "CPU, % of one core (median)".into(),
         format!("{:.1}", b.exporter_cpu_pct_median),
         format!("{:.1}", b.mirror_cpu_pct_median),
     ]];
-    out.push_str(&table(
-        &["CPU, % of one core (median)", "exporter", "mirror"],
-        &t,
-        1,
-    ));
+    out.push_str(&table(&["", "exporter", "mirror"], &t, 1));
     let t: Vec<Vec<String>> = b
         .throughput
         .iter()

@@ -4,17 +4,19 @@
 //! tapped (a spare subscriber slot, polled, never a back-pressure on the stack: a tap that
 //! lags loses its oldest samples, counted) and each sample goes out on
 //! `floe/<ns>/<topic>` as its bytes ([`crate::key`]), at most at the topic's `--rate`. Zenoh
-//! publishers drop rather than block when the network is congested. The command topics
-//! (goal, e-stop) published by others through Zenoh are taken in, checked
+//! publishers drop rather than block when the network is congested. Commands sent by other
+//! sessions on `floe/<ns>/cmd/goal` and `floe/<ns>/cmd/estop` are taken in, checked
 //! ([`crate::check::ImportGate`]), restamped with this machine's clock and published into
-//! the namespace, as `floe goal` would. Nothing else is taken in.
+//! the namespace, as `floe goal` would (late subscribers get them too); the bridge then
+//! exports them again as the robot's state, for every viewer. Nothing else is taken in.
 //!
 //! **Mirror** (a laptop's bridge, `floe bridge --ns here --mirror robot1`): every topic of
 //! `floe/robot1/*` is taken in, checked for its type and size (and the commands for their
 //! values), and published into the local namespace byte for byte, header included, so that
 //! `floe view`, `floe map` or `floe topic` run against a remote robot as if it were local.
-//! The local namespace's goal and e-stop go out to `floe/robot1/...`, where the robot's
-//! bridge checks them again. Samples a bridge published itself are never sent back.
+//! The local namespace's goal and e-stop go out to `floe/robot1/cmd/...` (never dropped on a
+//! congested link, the e-stop first), where the robot's bridge checks them again; what the
+//! mirror took in itself never goes back out.
 //!
 //! An exporting bridge answers queries on `floe/<ns>/@bridge` with what it exports
 //! ([`BridgeInfo`]), which `floe topic list --zenoh` shows.
@@ -32,7 +34,7 @@ use shared_types::{
     TapOpenError, Topic, TopicSample, TopicVisitor, monotonic_ns,
 };
 use zenoh::Wait;
-use zenoh::qos::CongestionControl;
+use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::{Locality, Sample};
 
 use crate::check::{self, ImportGate, Refusal, Refusals};
@@ -166,6 +168,8 @@ trait Forward {
     fn restamped(&self, bytes: &[u8]) -> Result<usize, SendError>;
     /// The port's iceoryx2 id.
     fn id(&self) -> u128;
+    /// Connects subscribers that appeared since and hands them the history.
+    fn update_connections(&self) -> Result<(), SendError>;
 }
 
 impl<T: TopicSample> Forward for Publisher<T> {
@@ -186,6 +190,9 @@ impl<T: TopicSample> Forward for Publisher<T> {
     }
     fn id(&self) -> u128 {
         Publisher::id(self)
+    }
+    fn update_connections(&self) -> Result<(), SendError> {
+        Publisher::update_connections(self)
     }
 }
 
@@ -235,12 +242,103 @@ struct Export {
     topic: Topic,
     /// Where it goes in Zenoh.
     key: String,
+    /// Commands (a mirror's goal and e-stop to the robot): never dropped on a congested
+    /// link, the e-stop at the highest priority.
+    command: bool,
     tap: Option<RawTap>,
     publisher: Option<zenoh::pubsub::Publisher<'static>>,
     throttle: Option<Throttle>,
     rate_hz: Option<f64>,
     counts: ExportCounts,
-    failure_logged: bool,
+    /// A throttled topic's newest sample not sent yet, and its publisher.
+    newest: Vec<u8>,
+    newest_from: Option<u128>,
+    /// Samples the throttle dropped since the last one sent.
+    dropped: u64,
+    receive_logged: bool,
+    send_logged: bool,
+}
+
+impl Export {
+    /// Sends what arrived on the tap (a throttled topic: its newest sample, when due).
+    fn pump(&mut self, own_ids: &[u128]) {
+        let (Some(tap), Some(publisher)) = (self.tap.as_ref(), self.publisher.as_ref()) else {
+            return;
+        };
+        loop {
+            let sample = match tap.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(err) => {
+                    if !self.receive_logged {
+                        eprintln!("floe bridge: warning: {err}");
+                        self.receive_logged = true;
+                    }
+                    break;
+                }
+            };
+            let from = sample.publisher_id();
+            if own_ids.contains(&from) {
+                continue;
+            }
+            if self.throttle.is_some() {
+                // keep only the newest (its buffer is reused: no allocation once warm)
+                if self.newest_from.is_some() {
+                    self.dropped += 1;
+                    self.counts.throttled += 1;
+                }
+                self.newest.clear();
+                self.newest.extend_from_slice(&sample);
+                self.newest_from = Some(from);
+                continue;
+            }
+            let sent = send(publisher, &sample, from, 0);
+            note_send(&mut self.counts, &mut self.send_logged, &self.key, sent);
+        }
+        if let (Some(t), Some(from)) = (self.throttle.as_mut(), self.newest_from)
+            && t.admit(monotonic_ns())
+        {
+            let sent = send(publisher, &self.newest, from, self.dropped);
+            self.newest_from = None;
+            self.dropped = 0;
+            note_send(&mut self.counts, &mut self.send_logged, &self.key, sent);
+        }
+        self.counts.missed = tap.missed();
+    }
+}
+
+/// Counts a send, and logs the first failure.
+fn note_send(counts: &mut ExportCounts, logged: &mut bool, key: &str, result: zenoh::Result<()>) {
+    match result {
+        Ok(()) => counts.sent += 1,
+        Err(err) => {
+            counts.failed += 1;
+            if !*logged {
+                eprintln!(
+                    "floe bridge: warning: cannot send {key} to Zenoh: {} (further failures are counted)",
+                    crate::session::error_text(&err)
+                );
+                *logged = true;
+            }
+        }
+    }
+}
+
+/// Puts one sample's bytes with its [`Provenance`](key::Provenance) attachment.
+fn send(
+    publisher: &zenoh::pubsub::Publisher<'static>,
+    bytes: &[u8],
+    from: u128,
+    dropped: u64,
+) -> zenoh::Result<()> {
+    let provenance = key::Provenance {
+        publisher: from,
+        dropped,
+    };
+    publisher
+        .put(bytes.to_vec())
+        .attachment(provenance.to_bytes().to_vec())
+        .wait()
 }
 
 fn hostname() -> String {
@@ -284,16 +382,27 @@ pub fn run(
     let mut exports: Vec<Export> = exported
         .iter()
         .map(|&topic| {
-            let rate_hz = opts.rates.hz(topic);
+            // the commands are never rate-limited
+            let rate_hz = opts.rates.hz(topic).filter(|_| !topic.is_control_input());
+            let command = opts.mirror.is_some();
             Export {
                 topic,
-                key: key::topic_key(&remote, topic),
+                key: if command {
+                    key::command_key(&remote, topic)
+                } else {
+                    key::topic_key(&remote, topic)
+                },
+                command,
                 tap: None,
                 publisher: None,
                 throttle: rate_hz.map(Throttle::new),
                 rate_hz,
                 counts: ExportCounts::default(),
-                failure_logged: false,
+                newest: Vec::new(),
+                newest_from: None,
+                dropped: 0,
+                receive_logged: false,
+                send_logged: false,
             }
         })
         .collect();
@@ -309,7 +418,7 @@ pub fn run(
         Some(m) => vec![key::namespace_topics(&m)],
         None if opts.import => check::IMPORTED
             .iter()
-            .map(|&t| key::topic_key(&ns, t))
+            .map(|&t| key::command_key(&ns, t))
             .collect(),
         None => Vec::new(),
     };
@@ -378,12 +487,14 @@ pub fn run(
     let mut gate = ImportGate::new(opts.max_import_hz);
     let mut refusals = Refusals::default();
     let mut imported: BTreeMap<Topic, u64> = BTreeMap::new();
+    let mut publish_failed: std::collections::BTreeSet<Topic> = Default::default();
     let zid = session.zid().to_string();
     let host = hostname();
     let start = Instant::now();
     let end = opts.duration.map(|d| start + d);
     let mut next_open = start;
     let mut next_info = start;
+    let mut next_connect = start;
     started();
     loop {
         let now = Instant::now();
@@ -395,45 +506,17 @@ pub fn run(
         }
         // exports
         for e in exports.iter_mut() {
-            let (Some(tap), Some(publisher)) = (e.tap.as_ref(), e.publisher.as_ref()) else {
-                continue;
-            };
-            loop {
-                let sample = match tap.receive() {
-                    Ok(Some(s)) => s,
-                    Ok(None) => break,
-                    Err(err) => {
-                        if !e.failure_logged {
-                            eprintln!("floe bridge: warning: {err}");
-                            e.failure_logged = true;
-                        }
-                        break;
-                    }
-                };
-                if own_ids.contains(&sample.publisher_id()) {
-                    continue;
-                }
-                if let Some(t) = e.throttle.as_mut()
-                    && !t.admit(monotonic_ns())
-                {
-                    e.counts.throttled += 1;
-                    continue;
-                }
-                match publisher.put(sample.to_vec()).wait() {
-                    Ok(()) => e.counts.sent += 1,
-                    Err(err) => {
-                        e.counts.failed += 1;
-                        if !e.failure_logged {
-                            eprintln!(
-                                "floe bridge: warning: cannot send {} to Zenoh: {err} (further failures are counted)",
-                                e.key
-                            );
-                            e.failure_logged = true;
-                        }
-                    }
+            e.pump(&own_ids);
+        }
+        // late subscribers get the history of what was imported (a restarted drive sees
+        // a latched e-stop), as `floe goal` gives it to them
+        if Instant::now() >= next_connect {
+            next_connect = Instant::now() + Duration::from_millis(100);
+            for f in forwards.values() {
+                if let Err(e) = f.update_connections() {
+                    eprintln!("floe bridge: warning: {e}");
                 }
             }
-            e.counts.missed = tap.missed();
         }
         // imports: wait for the first (this is the bridge's only wait), then take them all
         let wait = if end.is_some_and(|e| Instant::now() >= e) || shutdown.requested() {
@@ -455,7 +538,14 @@ pub fn run(
             };
             let result = import_one(&arrived, opts.mirror.is_some(), &mut gate, &forwards);
             match result {
-                Ok(topic) => *imported.entry(topic).or_default() += 1,
+                Ok((topic, Ok(_))) => *imported.entry(topic).or_default() += 1,
+                Ok((topic, Err(e))) => {
+                    if publish_failed.insert(topic) {
+                        eprintln!(
+                            "floe bridge: warning: cannot publish an imported {topic}: {e} (further failures are not logged)"
+                        );
+                    }
+                }
                 Err(why) => {
                     if refusals.count(&why) {
                         eprintln!(
@@ -517,11 +607,18 @@ fn open_export(
         Err(TapOpenError::NoSuchTopic { .. }) => return Ok(()),
         Err(err) => return Err(BridgeError::Tap(err)),
     };
+    let (congestion, priority) = match (e.command, e.topic) {
+        // a command is never dropped; stopping goes first
+        (true, Topic::EStop) => (CongestionControl::Block, Priority::RealTime),
+        (true, _) => (CongestionControl::Block, Priority::InteractiveHigh),
+        // a congested link drops samples: the bridge never waits for the network
+        (false, _) => (CongestionControl::Drop, Priority::Data),
+    };
     let publisher = session
         .declare_publisher(e.key.clone())
         .encoding(key::encoding(tap.type_name()))
-        // a congested link drops samples; the bridge never waits for the network
-        .congestion_control(CongestionControl::Drop)
+        .congestion_control(congestion)
+        .priority(priority)
         .express(true)
         .wait()
         .map_err(|err| BridgeError::Declare {
@@ -534,13 +631,13 @@ fn open_export(
     Ok(())
 }
 
-/// Checks one arrived sample and publishes it; returns its topic.
+/// Checks one arrived sample and publishes it; returns its topic and how the publishing went.
 fn import_one(
     arrived: &Arrived,
     mirror: bool,
     gate: &mut ImportGate,
     forwards: &BTreeMap<Topic, Box<dyn Forward>>,
-) -> Result<Topic, Refusal> {
+) -> Result<(Topic, Result<usize, SendError>), Refusal> {
     let word = key::split_key(&arrived.key).map_or(arrived.key.as_str(), |(_, t)| t);
     let topic: Topic = word
         .parse()
@@ -555,10 +652,7 @@ fn import_one(
         gate.admit(topic, type_name, &arrived.bytes, monotonic_ns())?;
         forward.restamped(&arrived.bytes)
     };
-    if let Err(e) = sent {
-        eprintln!("floe bridge: warning: cannot publish an imported {topic}: {e}");
-    }
-    Ok(topic)
+    Ok((topic, sent))
 }
 
 /// The bridge's description as JSON.

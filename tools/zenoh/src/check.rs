@@ -5,9 +5,9 @@
 //! topics, for its values ([`check_values`]: a goal's coordinates finite and within
 //! +-1e6 m, or both NaN, which is "no goal"; an e-stop's `engaged` 0 or 1). An exporting
 //! bridge imports only the command topics ([`IMPORTED`]) and at most `max_hz` of each a
-//! second ([`ImportGate`]); an e-stop that changes the state always passes (stopping must
-//! never wait for a rate limit). Every refusal has a [`Refusal`] kind; [`Refusals`] logs the
-//! first of each kind and counts the rest.
+//! second ([`ImportGate`]); an e-stop that engages always passes (stopping must never wait
+//! for a rate limit), releases are rate-limited. Every refusal has a [`Refusal`] kind;
+//! [`Refusals`] logs the first of each kind and counts the rest.
 //!
 //! ```
 //! use floe_zenoh::check::{ImportGate, Refusal};
@@ -126,12 +126,13 @@ impl std::fmt::Display for Refusal {
             Self::NoTypeName => f.write_str(
                 "the encoding names no type (expected application/octet-stream;floe::<Type>::v<N>)",
             ),
+            // `found` comes from the network: quoted, so it cannot span lines
             Self::UnknownType { found, expected } => {
-                write!(f, "it is a {found}, the topic carries {expected}")
+                write!(f, "it is a {found:?}, the topic carries {expected}")
             }
             Self::OtherVersion { found, expected } => write!(
                 f,
-                "it is {found}, this build has {expected} (a peer built from another floe version)"
+                "it is {found:?}, this build has {expected} (a peer built from another floe version)"
             ),
             Self::WrongSize { found, expected } => {
                 write!(f, "it has {found} bytes, the type has {expected}")
@@ -220,7 +221,6 @@ pub fn check_values(topic: Topic, bytes: &[u8]) -> Result<(), Refusal> {
 pub struct ImportGate {
     max_hz: f64,
     last_ns: BTreeMap<Topic, u64>,
-    estop_engaged: Option<u32>,
 }
 
 impl ImportGate {
@@ -229,7 +229,6 @@ impl ImportGate {
         Self {
             max_hz,
             last_ns: BTreeMap::new(),
-            estop_engaged: None,
         }
     }
 
@@ -247,24 +246,23 @@ impl ImportGate {
         }
         check_type(topic, type_name, bytes.len())?;
         check_values(topic, bytes)?;
-        let engaged = (topic == Topic::EStop)
-            .then(|| EStop::from_bytes(bytes).map(|s| s.engaged))
-            .flatten();
-        let changes_estop = engaged.is_some() && engaged != self.estop_engaged;
+        let engages =
+            topic == Topic::EStop && EStop::from_bytes(bytes).is_some_and(|s| s.engaged == 1);
+        if engages {
+            // stopping never waits: not rate-limited, and not counted against releases
+            return Ok(());
+        }
         let period_ns = (1e9 / self.max_hz) as u64;
         let too_soon = self
             .last_ns
             .get(&topic)
             .is_some_and(|&last| now_ns.saturating_sub(last) < period_ns);
-        if too_soon && !changes_estop {
+        if too_soon {
             return Err(Refusal::TooFast {
                 max_hz: self.max_hz,
             });
         }
         self.last_ns.insert(topic, now_ns);
-        if engaged.is_some() {
-            self.estop_engaged = engaged;
-        }
         Ok(())
     }
 }
@@ -375,20 +373,21 @@ mod tests {
     }
 
     #[test]
-    fn a_changing_estop_is_never_rate_limited() {
+    fn an_engaging_estop_is_never_rate_limited_a_release_is() {
         let mut gate = ImportGate::new(1.0);
         let on = EStop::engage(Header::default());
         let off = EStop::release(Header::default());
         let t = Some("floe::EStop::v1");
-        assert_eq!(gate.admit(Topic::EStop, t, on.as_bytes(), 0), Ok(()));
-        assert_eq!(gate.admit(Topic::EStop, t, off.as_bytes(), 1), Ok(()));
-        assert_eq!(gate.admit(Topic::EStop, t, on.as_bytes(), 2), Ok(()));
+        assert_eq!(gate.admit(Topic::EStop, t, off.as_bytes(), 0), Ok(()));
+        for i in 1..100 {
+            assert_eq!(gate.admit(Topic::EStop, t, on.as_bytes(), i), Ok(()));
+        }
         assert_eq!(
-            gate.admit(Topic::EStop, t, on.as_bytes(), 3),
+            gate.admit(Topic::EStop, t, off.as_bytes(), 100),
             Err(Refusal::TooFast { max_hz: 1.0 })
         );
         assert_eq!(
-            gate.admit(Topic::EStop, t, on.as_bytes(), 1_000_000_002),
+            gate.admit(Topic::EStop, t, off.as_bytes(), 1_000_000_000),
             Ok(())
         );
         let mut r = Refusals::default();

@@ -26,6 +26,8 @@ pub struct Field {
     pub name: &'static str,
     /// Bytes from the start of the sample.
     pub offset: usize,
+    /// Its size, bytes.
+    pub bytes: usize,
     /// `u64`, `f32`, `f32 x 360`, ... (little-endian).
     pub kind: &'static str,
 }
@@ -53,7 +55,12 @@ macro_rules! layout {
                 .map(|t| t.name())
                 .collect(),
             size: size_of::<$ty>(),
-            fields: vec![$(Field { name: stringify!($field), offset: offset_of!($ty, $field), kind: $kind }),*],
+            fields: vec![$(Field {
+                name: stringify!($field),
+                offset: offset_of!($ty, $field),
+                bytes: size_of_val(&<$ty>::default().$field),
+                kind: $kind,
+            }),*],
         }
     };
 }
@@ -69,7 +76,7 @@ pub fn layouts() -> Vec<Layout> {
         layout!(People; count: "u32", _pad: "u32", people: "16 x (x, y, radius, speed: f32)"),
         layout!(EpisodeStatus; episode: "u32", state: "u32 (0 running, 1 goal, 2 collision, 3 timeout)",
             ticks: "u64", sim_time_s: "f64", path_length_m: "f64", distance_to_goal_m: "f64",
-            min_clearance_m: "f64"),
+            min_clearance_m: "f64", e2e_p50_us: "f64", e2e_p99_us: "f64", e2e_max_us: "f64"),
         layout!(OccupancyGrid; width: "u32", height: "u32", resolution_m: "f32", _pad: "u32",
             origin_x: "f64", origin_y: "f64", cells: "i8 x 65536 (log-odds, row-major)"),
         layout!(TrajectoryOccupancy; priority: "f32 x 5", support: "f32 x 5"),
@@ -122,17 +129,13 @@ mod tests {
             );
         }
         for l in &all {
-            assert_eq!(
-                l.fields.first().map(|f| f.offset),
-                Some(24),
-                "{}",
-                l.type_name
-            );
-            assert!(
-                l.fields.windows(2).all(|w| w[0].offset < w[1].offset),
-                "{}",
-                l.type_name
-            );
+            // the fields follow the header and each other without a gap, to the end
+            let mut at = 24;
+            for f in &l.fields {
+                assert_eq!(f.offset, at, "{} {}", l.type_name, f.name);
+                at += f.bytes;
+            }
+            assert_eq!(at, l.size, "{}: the fields fill it", l.type_name);
         }
     }
 }

@@ -38,9 +38,9 @@ enum Command {
     Topic(RemoteTopic),
     /// floe record through a robot's bridge.
     Record(RemoteRecord),
-    /// floe goal through a robot's bridge.
+    /// floe goal through a robot's bridge (waits up to 5 s for it; --hold does not apply).
     Goal(RemoteGoal),
-    /// floe estop through a robot's bridge.
+    /// floe estop through a robot's bridge (waits up to 5 s for it; --hold does not apply).
     Estop(RemoteEStop),
 }
 
@@ -148,9 +148,8 @@ fn main() -> ExitCode {
         Command::Topic(a) => floe_runtime::tool_main("floe topic", |s| run_topic(a, s)),
         Command::Record(a) => floe_runtime::tool_main("floe record", |s| {
             let ns = a.ns.namespace()?;
-            if !a.record.no_idle && !floe_topic::become_idle() {
-                eprintln!("floe record: warning: cannot switch to the idle scheduling class");
-            }
+            // the recorder switches to the idle class itself (before the session's threads
+            // start would be better, but they are few and mostly wait)
             let session = open(a.zenoh.config()?)?;
             let mut source = RemoteTaps::new(&session, ns);
             let r = floe_bag::recorder::run(&a.record, &mut source, s);
@@ -158,13 +157,13 @@ fn main() -> ExitCode {
             r.map_err(anyhow::Error::msg)?;
             Ok(ExitCode::SUCCESS)
         }),
-        Command::Goal(a) => floe_runtime::tool_main("floe goal", |_| {
+        Command::Goal(a) => floe_runtime::tool_main("floe goal", |s| {
             let goal = a.goal.sample(Header::at(monotonic_ns()));
-            command(&a.ns, &a.zenoh, &goal, a.goal.hold, "floe goal")
+            command(&a.ns, &a.zenoh, &goal, "floe goal", s)
         }),
-        Command::Estop(a) => floe_runtime::tool_main("floe estop", |_| {
+        Command::Estop(a) => floe_runtime::tool_main("floe estop", |s| {
             let stop = a.estop.sample(Header::at(monotonic_ns()));
-            command(&a.ns, &a.zenoh, &stop, a.estop.hold, "floe estop")
+            command(&a.ns, &a.zenoh, &stop, "floe estop", s)
         }),
     }
 }
@@ -291,6 +290,29 @@ fn run_topic(a: RemoteTopic, shutdown: &Shutdown) -> anyhow::Result<ExitCode> {
         TopicCommand::List { .. } => {}
     }
     let session = open(a.zenoh.config()?)?;
+    // one topic: a namespace no bridge exports is an error, as a topic nobody has is here
+    let tap_opts = match &a.command {
+        TopicCommand::Echo { tap, .. } => Some(tap),
+        TopicCommand::Hz(o) | TopicCommand::Delay(o) | TopicCommand::Bw(o) => Some(&o.tap),
+        _ => None,
+    };
+    if let Some(t) = tap_opts
+        && !t.wait
+        && floe_zenoh::remote::find_bridge(&session, &ns, Duration::from_secs(2))
+            .ok()
+            .flatten()
+            .is_none()
+    {
+        anyhow::bail!(
+            "no bridge of namespace {ns} answered through {} (is `floe bridge --ns {ns}` running there? pass --wait to wait for it)",
+            a.zenoh.zenoh.join(", ")
+        );
+    }
+    if matches!(a.command, TopicCommand::Delay(_)) {
+        eprintln!(
+            "floe topic: note: through Zenoh, delay compares the robot's stamps with this machine's clock"
+        );
+    }
     let ending = match a.command {
         TopicCommand::List { json, .. } => {
             list(&session, ns_filter, json, &a.zenoh.zenoh)?;
@@ -404,12 +426,12 @@ fn command<T: TopicSample>(
     ns: &NamespaceArg,
     zenoh: &ToolZenoh,
     sample: &T,
-    hold: Duration,
     tool: &str,
+    stop: &Shutdown,
 ) -> anyhow::Result<ExitCode> {
     let ns = ns.namespace()?;
     let session = open(zenoh.config()?)?;
-    let matched = send_command(&session, &ns, sample, MATCH_WAIT.max(hold))
+    let matched = send_command(&session, &ns, sample, MATCH_WAIT, stop)
         .map_err(|e| anyhow::anyhow!("cannot send through Zenoh: {}", error_text(&e)))?;
     let _ = session.close().wait_close();
     if matched {
@@ -419,7 +441,7 @@ fn command<T: TopicSample>(
         eprintln!(
             "{tool}: warning: no bridge of namespace {ns} took in {topic} through {} within {} s",
             zenoh.zenoh.join(", "),
-            MATCH_WAIT.max(hold).as_secs_f64()
+            MATCH_WAIT.as_secs_f64()
         );
         Ok(ExitCode::from(3))
     }

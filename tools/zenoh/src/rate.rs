@@ -1,9 +1,10 @@
 //! Per-topic export rates for slow links: `--rate grid=2,scan=10`.
 //!
-//! A topic with a rate is sent at most that many times a second (the newest sample when
-//! one is due; the others are dropped at the bridge and counted as throttled). The 64 KiB
-//! grid is limited to [`DEFAULT_GRID_HZ`] unless given; every other topic goes out at the
-//! stack's own rate.
+//! A topic with a rate is sent at most that many times a second: the newest sample when one
+//! is due (also after the topic went quiet), the others dropped at the bridge, counted as
+//! throttled and told to receivers so they do not count them as lost. The 64 KiB grid is
+//! limited to [`DEFAULT_GRID_HZ`] unless given; every other topic goes out at the stack's own
+//! rate, and the commands (goal, estop) are never limited.
 //!
 //! ```
 //! use floe_zenoh::rate::{Rates, Throttle};
@@ -14,6 +15,7 @@
 //! assert_eq!(rates.hz(Topic::Grid), Some(2.0)); // the default
 //! assert_eq!(rates.hz(Topic::Action), None);
 //! assert!("lidar=3".parse::<Rates>().unwrap_err().contains("unknown topic"));
+//! assert!("estop=1".parse::<Rates>().unwrap_err().contains("never rate-limited"));
 //!
 //! let mut t = Throttle::new(10.0);
 //! assert!(t.admit(0) && !t.admit(50_000_000) && t.admit(100_000_000));
@@ -62,6 +64,11 @@ impl FromStr for Rates {
                 .split_once('=')
                 .ok_or_else(|| format!("{item:?} is not TOPIC=HZ (e.g. grid=2)"))?;
             let topic: Topic = topic.trim().parse().map_err(|e| format!("{e}"))?;
+            if topic.is_control_input() {
+                return Err(format!(
+                    "{topic} is a command: it always goes out at once, never rate-limited"
+                ));
+            }
             let hz: f64 = hz
                 .trim()
                 .parse()

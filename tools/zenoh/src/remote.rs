@@ -2,11 +2,14 @@
 //!
 //! - [`ZenohTap`] is a [`Tap`] on `floe/<ns>/<topic>`: `floe topic echo / hz / delay / bw
 //!   --zenoh` and `floe record --zenoh` run on it exactly as on a local tap (samples of
-//!   another type, version or size are refused and counted; gaps in `header.seq` are counted
-//!   as missed).
+//!   another type, version or size are refused and counted; gaps in a publisher's
+//!   `header.seq` are counted as missed, except the samples the bridge's rate limit dropped,
+//!   which its attachment tells).
 //! - [`list_bridges`] asks every reachable bridge what it exports (`floe topic list --zenoh`).
-//! - [`send_command`] puts one goal or e-stop on its key, once a bridge that imports it is
-//!   matched (`floe goal --zenoh`, `floe estop --zenoh`).
+//! - [`send_command`] puts one goal or e-stop on its command key `floe/<ns>/cmd/<topic>`,
+//!   once a bridge that takes it in is matched (only a bridge exporting that namespace
+//!   subscribes there); `floe goal --zenoh`, `floe estop --zenoh`. The bridge may still
+//!   refuse it (a value or the rate), and logs why.
 
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::time::{Duration, Instant};
@@ -47,6 +50,7 @@ impl CodecVisitor for PickDecoder {
 
 struct Arrived {
     type_name: Option<String>,
+    provenance: Option<key::Provenance>,
     bytes: Vec<u8>,
 }
 
@@ -80,7 +84,8 @@ pub struct ZenohTap {
     type_seen: Option<String>,
     received: u64,
     missed: u64,
-    last_seq: Option<u64>,
+    /// The last sequence number per publisher (the attachment names it).
+    last_seq: std::collections::HashMap<u128, u64>,
     refusals: Refusals,
 }
 
@@ -99,6 +104,9 @@ impl ZenohTap {
             .callback(move |s: Sample| {
                 let arrived = Arrived {
                     type_name: key::type_name(s.encoding()),
+                    provenance: s
+                        .attachment()
+                        .and_then(|a| key::Provenance::from_bytes(&a.to_bytes())),
                     bytes: s.payload().to_bytes().into_owned(),
                 };
                 // a full queue: the tool lags; the gap shows in the sequence numbers
@@ -114,7 +122,7 @@ impl ZenohTap {
             type_seen: None,
             received: 0,
             missed: 0,
-            last_seq: None,
+            last_seq: Default::default(),
             refusals: Refusals::default(),
         })
     }
@@ -124,13 +132,16 @@ impl ZenohTap {
         &self.refusals
     }
 
-    fn track(&mut self, seq: u64) {
-        if let Some(last) = self.last_seq
+    /// Counts a sample and the ones lost before it from the same publisher (less those the
+    /// bridge dropped on purpose).
+    fn track(&mut self, seq: u64, provenance: Option<key::Provenance>) {
+        let p = provenance.unwrap_or_default();
+        if let Some(&last) = self.last_seq.get(&p.publisher)
             && seq > last + 1
         {
-            self.missed += seq - last - 1;
+            self.missed += (seq - last - 1).saturating_sub(p.dropped);
         }
-        self.last_seq = Some(seq);
+        self.last_seq.insert(p.publisher, seq);
         self.received += 1;
     }
 }
@@ -155,7 +166,7 @@ impl Tap for ZenohTap {
                 .unwrap_or_default();
             if self.raw {
                 self.type_seen = a.type_name.clone();
-                self.track(header.seq);
+                self.track(header.seq, a.provenance);
                 sink(&RawView {
                     header,
                     bytes: &a.bytes,
@@ -172,7 +183,7 @@ impl Tap for ZenohTap {
                 }
                 continue;
             }
-            self.track(header.seq);
+            self.track(header.seq, a.provenance);
             if (self.decode)(&a.bytes, sink) {
                 n += 1;
             }
@@ -195,8 +206,9 @@ pub fn list_bridges(
 ) -> Result<Vec<BridgeInfo>, zenoh::Error> {
     let replies = session
         .get(key::EVERY_BRIDGE)
-        // every bridge answers, not the nearest one
+        // every bridge answers, not the nearest one, and none is folded into another
         .target(zenoh::query::QueryTarget::All)
+        .consolidation(zenoh::query::ConsolidationMode::None)
         .timeout(timeout)
         .wait()?;
     let mut found = Vec::new();
@@ -221,7 +233,11 @@ pub fn find_bridge(
     ns: &Namespace,
     timeout: Duration,
 ) -> Result<Option<BridgeInfo>, zenoh::Error> {
-    let replies = session.get(key::bridge_key(ns)).timeout(timeout).wait()?;
+    let replies = session
+        .get(key::bridge_key(ns))
+        .target(zenoh::query::QueryTarget::All)
+        .timeout(timeout)
+        .wait()?;
     while let Ok(reply) = replies.recv() {
         if let Ok(sample) = reply.result()
             && let Ok(info) = serde_json::from_slice::<BridgeInfo>(&sample.payload().to_bytes())
@@ -232,24 +248,33 @@ pub fn find_bridge(
     Ok(None)
 }
 
-/// Puts `sample` on its key in namespace `ns` once a subscriber (the robot's bridge) is
-/// matched, waiting at most `wait` for one; returns whether one was.
+/// Puts `sample` on its command key in namespace `ns` once a bridge that takes it in is
+/// matched, waiting at most `wait` for one (or until `stop`); returns whether one was. The
+/// put is never dropped on a congested link; an e-stop goes at the highest priority.
 pub fn send_command<T: TopicSample>(
     session: &zenoh::Session,
     ns: &Namespace,
     sample: &T,
     wait: Duration,
+    stop: &floe_runtime::Shutdown,
 ) -> Result<bool, zenoh::Error> {
     let Some(topic) = T::TOPIC else {
         return Err(format!("{} is not the sample type of a topic", T::TYPE_NAME).into());
     };
+    let priority = if topic == Topic::EStop {
+        zenoh::qos::Priority::RealTime
+    } else {
+        zenoh::qos::Priority::InteractiveHigh
+    };
     let publisher = session
-        .declare_publisher(key::topic_key(ns, topic))
+        .declare_publisher(key::command_key(ns, topic))
         .encoding(key::encoding(T::TYPE_NAME))
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .priority(priority)
         .wait()?;
     let until = Instant::now() + wait;
     let mut matched = publisher.matching_status().wait()?.matching();
-    while !matched && Instant::now() < until {
+    while !matched && Instant::now() < until && !stop.requested() {
         // a command-line tool waiting for the network, not a stack's tick
         std::thread::sleep(Duration::from_millis(20));
         matched = publisher.matching_status().wait()?.matching();

@@ -14,7 +14,8 @@
 //!     ..BridgeZenoh::default() };
 //! let config = z.config(true).unwrap();
 //! assert!(config.to_string().contains("tcp/127.0.0.1:7447"));
-//! assert_eq!(z.mode, ZenohMode::Peer);
+//! assert_eq!(z.mode, None); // a peer, unless --mode or the --zenoh-config file say otherwise
+//! # let _ = ZenohMode::Peer;
 //!
 //! let report = "zenoh.json5:  --> 1:25\n  |\n1 | { mode: \"peer\", listen: \n  |   ^---\n  = expected array";
 //! assert_eq!(floe_zenoh::session::parse_report(report), (Some((1, 25)), "expected array".into()));
@@ -80,9 +81,10 @@ pub enum SessionError {
 /// The bridge's Zenoh flags.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct BridgeZenoh {
-    /// Zenoh mode: peer, or client of the router or peer given with --connect.
-    #[arg(long, value_enum, default_value_t = ZenohMode::Peer)]
-    pub mode: ZenohMode,
+    /// Zenoh mode: peer (the default, unless the --zenoh-config file says otherwise), or
+    /// client of the router or peer given with --connect.
+    #[arg(long, value_enum)]
+    pub mode: Option<ZenohMode>,
     /// An endpoint to connect to (tcp/HOST:PORT, tls/HOST:PORT); repeatable.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Vec<String>,
@@ -204,7 +206,7 @@ impl BridgeZenoh {
     pub fn listen_endpoints(&self, exporting: bool) -> Vec<String> {
         if self.listen.is_empty()
             && self.zenoh_config.is_none()
-            && self.mode == ZenohMode::Peer
+            && self.mode.unwrap_or_default() == ZenohMode::Peer
             && exporting
         {
             vec![DEFAULT_LISTEN.to_owned()]
@@ -217,8 +219,15 @@ impl BridgeZenoh {
     /// [`listen_endpoints`](Self::listen_endpoints)).
     pub fn config(&self, exporting: bool) -> Result<Config, SessionError> {
         let mut config = base_config(self.zenoh_config.as_deref())?;
-        let mode = self.mode.name();
-        set(&mut config, "mode", "--mode", mode, format!("{mode:?}"))?;
+        // the file's mode stands unless --mode is given
+        let mode = match (self.mode, &self.zenoh_config) {
+            (Some(m), _) => Some(m),
+            (None, None) => Some(ZenohMode::Peer),
+            (None, Some(_)) => None,
+        };
+        if let Some(mode) = mode.map(ZenohMode::name) {
+            set(&mut config, "mode", "--mode", mode, format!("{mode:?}"))?;
+        }
         if !self.connect.is_empty() {
             let j = endpoints_json(&self.connect);
             set(

@@ -37,6 +37,8 @@ fn export_bridge(p: &mut Processes, ns: &str, port: u16, extra: &[&str]) -> u32 
         &ep,
         "--no-multicast",
         "--json",
+        // at normal priority: on a loaded test machine the idle class starves it
+        "--no-idle",
     ];
     args.extend_from_slice(extra);
     p.spawn_plain("floe-zenoh", &args)
@@ -57,6 +59,7 @@ fn mirror_bridge(p: &mut Processes, ns: &str, remote: &str, port: u16) -> u32 {
             &ep,
             "--no-multicast",
             "--json",
+            "--no-idle",
         ],
     )
 }
@@ -199,6 +202,42 @@ fn every_topic_arrives_bit_for_bit_through_two_bridges() {
         assert_eq!(got.len(), topic.payload_size(), "{topic}");
         assert!(got == c.sent_bytes(), "{topic}: the bytes differ");
     }
+    // and back: a goal set in the mirror's namespace reaches the robot's, once (the two
+    // bridges do not echo it between them)
+    let goal_in_a = a
+        .tap::<Goal>(ServicePath {
+            ns: Namespace::new(&ns_a).unwrap(),
+            topic: Topic::Goal,
+        })
+        .unwrap();
+    let goal_b = b
+        .publisher_at::<Goal>(ServicePath {
+            ns: Namespace::new(&ns_b).unwrap(),
+            topic: Topic::Goal,
+        })
+        .unwrap();
+    goal_b
+        .publish(&Goal::at(Header::now(), 4.25, -1.5))
+        .unwrap();
+    let mut came = 0;
+    let mut count = || {
+        while let Some(g) = goal_in_a.receive().unwrap() {
+            came += usize::from((g.x, g.y) == (4.25, -1.5));
+        }
+        came
+    };
+    wait_until(
+        Duration::from_secs(20),
+        "the mirror's goal in the robot's namespace",
+        || count() > 0,
+    );
+    let until = Instant::now() + Duration::from_millis(1500);
+    while Instant::now() < until {
+        count();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(count(), 1, "the goal came once");
+    drop((goal_in_a, goal_b, checks, a, b));
     let stops = p.stop_all(Duration::from_secs(10));
     assert!(
         stops.iter().all(|(_, code)| *code == Some(0)),
@@ -237,7 +276,7 @@ fn imports_are_checked_and_refused_and_the_stack_goes_on() {
         .unwrap();
     let mut pace = Pace::new(&n, &ns);
     let z = zenoh_peer(port);
-    let goal_key = format!("floe/{ns}/goal");
+    let goal_key = format!("floe/{ns}/cmd/goal");
     // a valid goal, once the bridge's subscriber is matched
     let publisher = z
         .declare_publisher(goal_key.clone())
@@ -258,27 +297,44 @@ fn imports_are_checked_and_refused_and_the_stack_goes_on() {
         }
         got_good
     });
-    // then the bad ones, and a flood
-    let nan = Goal::at(Header::default(), f64::NAN, 1.0);
-    put(&z, &goal_key, "floe::Goal::v1", vec![0; 39]);
-    put(&z, &goal_key, "floe::Scan::v1", good.as_bytes().to_vec());
-    put(&z, &goal_key, "floe::Goal::v0", good.as_bytes().to_vec());
+    // then the bad ones (each a goal of 7.5, 7.5 but for its fault), and a flood
+    let marked = Goal::at(Header::default(), 7.5, 7.5);
+    let nan = Goal::at(Header::default(), f64::NAN, 7.5);
+    put(
+        &z,
+        &goal_key,
+        "floe::Goal::v1",
+        marked.as_bytes()[..39].to_vec(),
+    );
+    put(&z, &goal_key, "floe::Scan::v1", marked.as_bytes().to_vec());
+    put(&z, &goal_key, "floe::Goal::v0", marked.as_bytes().to_vec());
     put(&z, &goal_key, "floe::Goal::v1", nan.as_bytes().to_vec());
     let mut bad_stop = EStop::engage(Header::default());
     bad_stop.engaged = 9;
     put(
         &z,
-        &format!("floe/{ns}/estop"),
+        &format!("floe/{ns}/cmd/estop"),
         "floe::EStop::v1",
         bad_stop.as_bytes().to_vec(),
     );
-    // only goal and estop are taken in: a wheel command sent to the robot goes nowhere
-    put(
-        &z,
-        &format!("floe/{ns}/wheel_cmd"),
-        "floe::WheelCommand::v1",
-        vec![0; 40],
-    );
+    // only goal and estop are taken in: a wheel command sent to the robot goes nowhere,
+    // on the command key or the topic's own
+    let wheels = n
+        .tap::<shared_types::WheelCommand>(ServicePath {
+            ns: Namespace::new(&ns).unwrap(),
+            topic: Topic::WheelCommand,
+        })
+        .unwrap();
+    let spin = shared_types::WheelCommand {
+        left_rad_s: 99.0,
+        ..Default::default()
+    };
+    for k in [
+        format!("floe/{ns}/cmd/wheel_cmd"),
+        format!("floe/{ns}/wheel_cmd"),
+    ] {
+        put(&z, &k, "floe::WheelCommand::v1", spin.as_bytes().to_vec());
+    }
     // the goal topic buffers 4 samples: drain it as the flood goes on
     let mut arrived = Vec::new();
     let take = |arrived: &mut Vec<(f64, f64)>, pace: &mut Pace| {
@@ -302,9 +358,17 @@ fn imports_are_checked_and_refused_and_the_stack_goes_on() {
         std::thread::sleep(Duration::from_millis(10));
     }
     assert!(
-        arrived.iter().all(|(x, y)| x.is_finite() && y.is_finite()),
+        arrived
+            .iter()
+            .all(|(x, y)| x.is_finite() && y.is_finite() && *x != 7.5 && *y != 7.5),
         "no refused goal reached the stack: {arrived:?}"
     );
+    while let Some(w) = wheels.receive().unwrap() {
+        assert_ne!(
+            w.left_rad_s, 99.0,
+            "a wheel command came in through the bridge"
+        );
+    }
     let flood_in = arrived.iter().filter(|(x, _)| *x == 3.0).count();
     // 5 Hz over the flood's duration, +1 for its first
     let allowed = 1 + (flood_took.as_secs_f64() * 5.0).ceil() as usize;
@@ -337,6 +401,7 @@ fn imports_are_checked_and_refused_and_the_stack_goes_on() {
         "every flooded goal is imported or refused and counted: {report}"
     );
     assert!(report["imported"].get("wheel_cmd").is_none(), "{report}");
+    drop((wheels, goals, pace, n));
 }
 
 #[test]
@@ -412,7 +477,13 @@ fn two_robots_are_listed_from_one_laptop() {
     let r1 = p.ns.clone();
     let r2 = floe_tests::unique_ns("zb-r2");
     let _robots = (fake_robot(&r1), fake_robot(&r2));
-    let (p1, p2) = (free_port(), free_port());
+    let p1 = free_port();
+    let p2 = loop {
+        let p = free_port();
+        if p != p1 {
+            break p;
+        }
+    };
     export_bridge(&mut p, &r1, p1, &[]);
     let ep1 = endpoint(p1);
     export_bridge(&mut p, &r2, p2, &["--connect", &ep1]);
@@ -464,6 +535,23 @@ fn the_tools_read_and_command_a_robot_through_its_bridge() {
     };
     let goals = n.tap::<Goal>(path(Topic::Goal)).unwrap();
     let stops = n.tap::<EStop>(path(Topic::EStop)).unwrap();
+    // the bridge is up once it answers a listing
+    wait_until(Duration::from_secs(60), "the bridge to answer", || {
+        let (code, _, _) = Processes::run_to_end(
+            "floe-zenoh",
+            &["topic", "list", "--zenoh", &ep, "--ns", &ns],
+            &[],
+        );
+        code == Some(0)
+    });
+    // a namespace no bridge exports is one clear error, not a silent wait
+    let (code, _, err) = Processes::run_to_end(
+        "floe-topic",
+        &["echo", "--zenoh", &ep, "--ns", "nobody-here", "scan"],
+        &[],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("no bridge of namespace nobody-here"), "{err}");
 
     // echo: two scans of 360 ranges
     let (code, out, err) = Processes::run_to_end(
