@@ -28,7 +28,6 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use floe_launch::stack::{Node, Stack, Stderr};
 use floe_runtime::{ClockMode, Shutdown};
 use serde::Serialize;
 use shared_types::{
@@ -36,7 +35,7 @@ use shared_types::{
     monotonic_ns,
 };
 
-use crate::pipeline::{Bins, E2e, POLICY, SCENARIO, last_e2e};
+use crate::pipeline::{Bins, E2e, e2e_median, last_e2e, realtime_stack};
 use crate::procs::{self, Proc};
 use crate::stats::{self, Quantiles, median};
 use crate::view::process_cpu_s;
@@ -151,6 +150,16 @@ struct Ends {
 }
 
 impl Ends {
+    /// A publisher of scans in namespace A.
+    fn scan_publisher(&self) -> Result<shared_types::Publisher<LaserScan>, String> {
+        self.node
+            .publisher_at::<LaserScan>(ServicePath {
+                ns: self.a,
+                topic: Topic::Scan,
+            })
+            .map_err(|e| e.to_string())
+    }
+
     fn tap<T: shared_types::TopicSample>(
         &self,
         ns: Namespace,
@@ -168,13 +177,7 @@ fn latency(
     scans_n: u32,
     stop: &Shutdown,
 ) -> Result<[hdrhistogram::Histogram<u64>; 4], String> {
-    let scans = ends
-        .node
-        .publisher_at::<LaserScan>(ServicePath {
-            ns: ends.a,
-            topic: Topic::Scan,
-        })
-        .map_err(|e| e.to_string())?;
+    let scans = ends.scan_publisher()?;
     let grids = ends
         .node
         .publisher_at::<OccupancyGrid>(ServicePath {
@@ -267,13 +270,7 @@ fn latency(
 
 /// Delivery of scans published at `rate_hz` for `seconds`.
 fn delivery(ends: &Ends, rate_hz: f64, seconds: f64) -> Result<RatePoint, String> {
-    let scans = ends
-        .node
-        .publisher_at::<LaserScan>(ServicePath {
-            ns: ends.a,
-            topic: Topic::Scan,
-        })
-        .map_err(|e| e.to_string())?;
+    let scans = ends.scan_publisher()?;
     let scan_b = ends.tap::<LaserScan>(ends.b, Topic::Scan)?;
     while scan_b.receive().map_err(|e| e.to_string())?.is_some() {}
     let t0 = monotonic_ns();
@@ -366,22 +363,7 @@ pub fn measure(
 
     let episode_s = if quick { 8.0 } else { 15.0 };
     let pairs = if quick { 1 } else { 2 };
-    let mut stack = Stack::builder("bench-bridge")
-        .bin_dir(&bins.dir)
-        .scenario(SCENARIO)
-        .policy(POLICY)
-        .trajectory(false)
-        .stderr(Stderr::Files)
-        .ready_timeout(Duration::from_secs(20))
-        .args(Node::Sim, ["--ready-timeout", "20", "--speed", "1"])
-        .args(
-            Node::Sim,
-            ["--max-sim-seconds".to_string(), episode_s.to_string()],
-        )
-        .sim_timeout(Duration::from_secs_f64(episode_s + 60.0))
-        .interrupt(stop.clone())
-        .start()
-        .map_err(|e| e.to_string())?;
+    let mut stack = realtime_stack(bins, "bench-bridge", episode_s, stop)?;
     let mirror_ns = namespace("zb-view")?.to_string();
     let mut exporter_cpu = Vec::new();
     let mut mirror_cpu = Vec::new();
@@ -430,15 +412,12 @@ pub fn measure(
     if let Some(name) = stopped.escalated.first() {
         return Err(format!("{name} did not exit within the grace period"));
     }
-    let med = |xs: &[E2e], f: fn(&E2e) -> f64| {
-        median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
-    };
     Ok(BridgeFigures {
         pairs,
-        e2e_p50_without_us: med(&without, |e| e.p50),
-        e2e_p50_with_us: med(&with, |e| e.p50),
-        e2e_p99_without_us: med(&without, |e| e.p99),
-        e2e_p99_with_us: med(&with, |e| e.p99),
+        e2e_p50_without_us: e2e_median(&without, |e| e.p50),
+        e2e_p50_with_us: e2e_median(&with, |e| e.p50),
+        e2e_p99_without_us: e2e_median(&without, |e| e.p99),
+        e2e_p99_with_us: e2e_median(&with, |e| e.p99),
         e2e_without: without,
         e2e_with: with,
         scan_through_bridges: stats::quantiles(&h[0]),

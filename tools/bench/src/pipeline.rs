@@ -283,6 +283,38 @@ pub fn realtime(
 }
 
 /// The e2e latency of the last of `ends` (floe-sim's summary of its last episode).
+/// The median over episodes of one of their e2e figures (0 without episodes).
+pub fn e2e_median(xs: &[E2e], f: fn(&E2e) -> f64) -> f64 {
+    crate::stats::median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
+}
+
+/// The stack (drive, slam, policy; the sim started per episode) on the benchmark's scenario
+/// and policy at realtime x1, episodes of `episode_s` simulated seconds: what the view and
+/// bridge benchmarks run beside their tool.
+pub fn realtime_stack(
+    bins: &Bins,
+    name: &str,
+    episode_s: f64,
+    stop: &Shutdown,
+) -> Result<Stack, String> {
+    Stack::builder(name)
+        .bin_dir(&bins.dir)
+        .scenario(SCENARIO)
+        .policy(POLICY)
+        .trajectory(false)
+        .stderr(Stderr::Files)
+        .ready_timeout(Duration::from_secs(20))
+        .args(Node::Sim, ["--ready-timeout", "20", "--speed", "1"])
+        .args(
+            Node::Sim,
+            ["--max-sim-seconds".to_string(), episode_s.to_string()],
+        )
+        .sim_timeout(Duration::from_secs_f64(episode_s + 60.0))
+        .interrupt(stop.clone())
+        .start()
+        .map_err(|e| e.to_string())
+}
+
 pub fn last_e2e(ends: &[EpisodeEnd]) -> Result<E2e, String> {
     ends.last()
         .map(|e| E2e::of(&e.summary))

@@ -29,11 +29,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use floe_foxglove_client::{Event, FoxgloveClient};
-use floe_launch::stack::{Node, Stack, Stderr};
+use floe_launch::stack::Stack;
 use floe_runtime::{ClockMode, Shutdown};
 use serde::Serialize;
 
-use crate::pipeline::{Bins, E2e, POLICY, SCENARIO, last_e2e};
+use crate::pipeline::{Bins, E2e, e2e_median, last_e2e, realtime_stack};
 use crate::procs;
 use crate::stats::{self, Quantiles, median};
 
@@ -252,22 +252,7 @@ pub fn measure(
     dir: &Path,
     stop: &Shutdown,
 ) -> Result<ViewFigures, String> {
-    let mut stack = Stack::builder("bench-view")
-        .bin_dir(&bins.dir)
-        .scenario(SCENARIO)
-        .policy(POLICY)
-        .trajectory(false)
-        .stderr(Stderr::Files)
-        .ready_timeout(Duration::from_secs(20))
-        .args(Node::Sim, ["--ready-timeout", "20", "--speed", "1"])
-        .args(
-            Node::Sim,
-            ["--max-sim-seconds".to_string(), episode_s.to_string()],
-        )
-        .sim_timeout(Duration::from_secs_f64(episode_s + 60.0))
-        .interrupt(stop.clone())
-        .start()
-        .map_err(|e| e.to_string())?;
+    let mut stack = realtime_stack(bins, "bench-view", episode_s, stop)?;
     let mut without = Vec::new();
     let mut with = Vec::new();
     let mut cpu = Vec::new();
@@ -314,17 +299,14 @@ pub fn measure(
     if let Some(name) = stopped.escalated.first() {
         return Err(format!("{name} did not exit within the grace period"));
     }
-    let med = |xs: &[E2e], f: fn(&E2e) -> f64| {
-        median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
-    };
     let send = &last_report["scan_stamp_to_send_us"];
     Ok(ViewFigures {
         episode_s,
         pairs,
-        e2e_p50_without_us: med(&without, |e| e.p50),
-        e2e_p50_with_us: med(&with, |e| e.p50),
-        e2e_p99_without_us: med(&without, |e| e.p99),
-        e2e_p99_with_us: med(&with, |e| e.p99),
+        e2e_p50_without_us: e2e_median(&without, |e| e.p50),
+        e2e_p50_with_us: e2e_median(&with, |e| e.p50),
+        e2e_p99_without_us: e2e_median(&without, |e| e.p99),
+        e2e_p99_with_us: e2e_median(&with, |e| e.p99),
         e2e_without: without,
         e2e_with: with,
         view_cpu_pct_median: median(&cpu).unwrap_or(0.0),
