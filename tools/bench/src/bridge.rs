@@ -35,7 +35,7 @@ use shared_types::{
     monotonic_ns,
 };
 
-use crate::pipeline::{Bins, E2e, e2e_median, last_e2e, realtime_stack};
+use crate::pipeline::{Bins, Interleaved, last_e2e, realtime_stack};
 use crate::procs::{self, Proc};
 use crate::stats::{self, Quantiles, median};
 use crate::view::process_cpu_s;
@@ -64,19 +64,9 @@ pub struct BridgeFigures {
     pub grid_through_bridges: Quantiles,
     /// Grid: the same, one iceoryx2 hop.
     pub grid_iceoryx2: Quantiles,
-    /// Seconds per episode of the stack.
-    pub episode_s: f64,
-    /// Pairs of episodes (without, with the bridges).
-    pub pairs: u32,
-    /// The stack's e2e latency per episode without the bridges, us.
-    pub e2e_without: Vec<E2e>,
-    /// The same with them.
-    pub e2e_with: Vec<E2e>,
-    /// Medians over the episodes of their p50 and p99, us.
-    pub e2e_p50_without_us: f64,
-    pub e2e_p50_with_us: f64,
-    pub e2e_p99_without_us: f64,
-    pub e2e_p99_with_us: f64,
+    /// The stack's latency without and with the bridges.
+    #[serde(flatten)]
+    pub stack: Interleaved,
     /// The exporter's CPU time over wall time per episode, percent of one core.
     pub exporter_cpu_pct: Vec<f64>,
     /// Their median.
@@ -413,18 +403,11 @@ pub fn measure(
         return Err(format!("{name} did not exit within the grace period"));
     }
     Ok(BridgeFigures {
-        pairs,
-        e2e_p50_without_us: e2e_median(&without, |e| e.p50),
-        e2e_p50_with_us: e2e_median(&with, |e| e.p50),
-        e2e_p99_without_us: e2e_median(&without, |e| e.p99),
-        e2e_p99_with_us: e2e_median(&with, |e| e.p99),
-        e2e_without: without,
-        e2e_with: with,
+        stack: Interleaved::of(episode_s, pairs, without, with),
         scan_through_bridges: stats::quantiles(&h[0]),
         scan_iceoryx2: stats::quantiles(&h[1]),
         grid_through_bridges: stats::quantiles(&h[2]),
         grid_iceoryx2: stats::quantiles(&h[3]),
-        episode_s,
         exporter_cpu_pct_median: median(&exporter_cpu).unwrap_or(0.0),
         exporter_cpu_pct: exporter_cpu,
         mirror_cpu_pct_median: median(&mirror_cpu).unwrap_or(0.0),

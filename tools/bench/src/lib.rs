@@ -304,8 +304,8 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         eprintln!(
             "floe bench: view: CPU {:.1} % of a core; e2e p50 {} us with, {} us without",
             v.view_cpu_pct_median,
-            fmt_us(v.e2e_p50_with_us),
-            fmt_us(v.e2e_p50_without_us)
+            fmt_us(v.stack.e2e_p50_with_us),
+            fmt_us(v.stack.e2e_p50_without_us)
         );
         report.view = Some(v);
         load("view", since, &mut report);

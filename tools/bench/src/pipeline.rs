@@ -288,6 +288,41 @@ pub fn e2e_median(xs: &[E2e], f: fn(&E2e) -> f64) -> f64 {
     crate::stats::median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
 }
 
+/// The stack's e2e latency over interleaved episodes without and with a tool beside it
+/// (the live view, the bridges): what the tool costs the stack.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Interleaved {
+    /// Simulated (= wall) seconds per episode.
+    pub episode_s: f64,
+    /// Pairs of episodes (one without, one with; the order swapped every pair).
+    pub pairs: u32,
+    /// The stack's e2e latency per episode without the tool, us.
+    pub e2e_without: Vec<E2e>,
+    /// The same with it.
+    pub e2e_with: Vec<E2e>,
+    /// Medians over the episodes of their p50 and p99, us.
+    pub e2e_p50_without_us: f64,
+    pub e2e_p50_with_us: f64,
+    pub e2e_p99_without_us: f64,
+    pub e2e_p99_with_us: f64,
+}
+
+impl Interleaved {
+    /// The medians of `without` and `with`.
+    pub fn of(episode_s: f64, pairs: u32, without: Vec<E2e>, with: Vec<E2e>) -> Self {
+        Self {
+            episode_s,
+            pairs,
+            e2e_p50_without_us: e2e_median(&without, |e| e.p50),
+            e2e_p50_with_us: e2e_median(&with, |e| e.p50),
+            e2e_p99_without_us: e2e_median(&without, |e| e.p99),
+            e2e_p99_with_us: e2e_median(&with, |e| e.p99),
+            e2e_without: without,
+            e2e_with: with,
+        }
+    }
+}
+
 /// The stack (drive, slam, policy; the sim started per episode) on the benchmark's scenario
 /// and policy at realtime x1, episodes of `episode_s` simulated seconds: what the view and
 /// bridge benchmarks run beside their tool.

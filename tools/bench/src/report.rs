@@ -600,23 +600,10 @@ pub fn render(r: &Report) -> String {
         let _ = writeln!(
             out,
             "\nLive view: floe view + one Foxglove client subscribed to every channel, realtime x1, {} x {:.0} s episodes with and without, interleaved",
-            v.pairs, v.episode_s
+            v.stack.pairs, v.stack.episode_s
         );
         let t = vec![
-            vec![
-                "stack e2e p50 / p99, us (median of episodes)".into(),
-                format!(
-                    "{} / {}",
-                    fmt_us(v.e2e_p50_without_us),
-                    fmt_us(v.e2e_p99_without_us)
-                ),
-                format!(
-                    "{} / {}",
-                    fmt_us(v.e2e_p50_with_us),
-                    fmt_us(v.e2e_p99_with_us)
-                ),
-                fmt_ratio(ratio(v.e2e_p50_with_us, v.e2e_p50_without_us)),
-            ],
+            with_without_row(&v.stack),
             vec![
                 "floe-view CPU, % of one core (median)".into(),
                 "-".into(),
@@ -683,6 +670,24 @@ pub fn render(r: &Report) -> String {
     out
 }
 
+/// The table row of the stack's e2e latency without and with a tool, and their ratio.
+fn with_without_row(s: &crate::pipeline::Interleaved) -> Vec<String> {
+    vec![
+        "stack e2e p50 / p99, us (median of episodes)".into(),
+        format!(
+            "{} / {}",
+            fmt_us(s.e2e_p50_without_us),
+            fmt_us(s.e2e_p99_without_us)
+        ),
+        format!(
+            "{} / {}",
+            fmt_us(s.e2e_p50_with_us),
+            fmt_us(s.e2e_p99_with_us)
+        ),
+        fmt_ratio(ratio(s.e2e_p50_with_us, s.e2e_p50_without_us)),
+    ]
+}
+
 fn render_bridge(out: &mut String, b: &crate::bridge::BridgeFigures) {
     let _ = writeln!(
         out,
@@ -723,22 +728,9 @@ fn render_bridge(out: &mut String, b: &crate::bridge::BridgeFigures) {
     let _ = writeln!(
         out,
         "The stack at realtime x1, {} x {:.0} s episodes without and with the bridges (every topic exported and mirrored), interleaved",
-        b.pairs, b.episode_s
+        b.stack.pairs, b.stack.episode_s
     );
-    let t = vec![vec![
-        "stack e2e p50 / p99, us (median of episodes)".into(),
-        format!(
-            "{} / {}",
-            fmt_us(b.e2e_p50_without_us),
-            fmt_us(b.e2e_p99_without_us)
-        ),
-        format!(
-            "{} / {}",
-            fmt_us(b.e2e_p50_with_us),
-            fmt_us(b.e2e_p99_with_us)
-        ),
-        fmt_ratio(ratio(b.e2e_p50_with_us, b.e2e_p50_without_us)),
-    ]];
+    let t = vec![with_without_row(&b.stack)];
     out.push_str(&table(&["", "without", "with", "with / without"], &t, 1));
     let t = vec![vec![
         "CPU, % of one core (median)".into(),

@@ -33,26 +33,17 @@ use floe_launch::stack::Stack;
 use floe_runtime::{ClockMode, Shutdown};
 use serde::Serialize;
 
-use crate::pipeline::{Bins, E2e, e2e_median, last_e2e, realtime_stack};
+use crate::pipeline::{Bins, E2e, Interleaved, last_e2e, realtime_stack};
 use crate::procs;
 use crate::stats::{self, Quantiles, median};
 
 /// What the view costs, measured in one run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ViewFigures {
-    /// Simulated (= wall) seconds per episode.
-    pub episode_s: f64,
-    /// Episodes with the view and client (as many without).
-    pub pairs: u32,
-    /// The stack's e2e latency per episode without the view, us.
-    pub e2e_without: Vec<E2e>,
-    /// The same with the view and one client subscribed to everything.
-    pub e2e_with: Vec<E2e>,
-    /// Medians over the episodes of their p50 and p99, us.
-    pub e2e_p50_without_us: f64,
-    pub e2e_p50_with_us: f64,
-    pub e2e_p99_without_us: f64,
-    pub e2e_p99_with_us: f64,
+    /// The stack's latency without and with the view and one client subscribed to
+    /// everything.
+    #[serde(flatten)]
+    pub stack: Interleaved,
     /// floe-view's CPU time over wall time per episode with a client, percent of one core.
     pub view_cpu_pct: Vec<f64>,
     /// Their median.
@@ -301,14 +292,7 @@ pub fn measure(
     }
     let send = &last_report["scan_stamp_to_send_us"];
     Ok(ViewFigures {
-        episode_s,
-        pairs,
-        e2e_p50_without_us: e2e_median(&without, |e| e.p50),
-        e2e_p50_with_us: e2e_median(&with, |e| e.p50),
-        e2e_p99_without_us: e2e_median(&without, |e| e.p99),
-        e2e_p99_with_us: e2e_median(&with, |e| e.p99),
-        e2e_without: without,
-        e2e_with: with,
+        stack: Interleaved::of(episode_s, pairs, without, with),
         view_cpu_pct_median: median(&cpu).unwrap_or(0.0),
         view_cpu_pct: cpu,
         client_messages: messages,
