@@ -39,53 +39,43 @@ pub fn target_dir() -> PathBuf {
         .to_path_buf()
 }
 
-// The binaries of other packages (floe-zenoh, floe-topic, floe-record) are built by
-// `cargo test --workspace` for those packages' own integration tests; listing them here
-// would build them again for another feature selection (zenoh twice, minutes of CI).
-const PACKAGES: [&str; 9] = [
-    "floe-lidar",
-    "floe-view",
-    "floe-sim",
-    "floe-drive",
-    "floe-slam",
-    "floe-policy",
-    "floe",
-    "floe-launch",
-    "floe-scenario",
-];
-
-/// The path of a floe binary, built once per test process with the cargo that runs the
-/// tests (so `cargo test` alone is enough on a fresh clone).
-pub fn bin(name: &str) -> PathBuf {
-    static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
+/// Builds every binary of the workspace, once per test process, with the cargo that runs
+/// the tests (so `cargo test` alone is enough on a fresh clone), and returns the directory
+/// they are in.
+///
+/// The selection is `--workspace --bins --tests`: the same packages and dev-dependencies as
+/// `cargo test --workspace`, so cargo resolves every dependency's features as the test run
+/// did and builds only the executables it did not (a `-p` list resolves features for those
+/// packages alone and rebuilt tokio, the Foxglove SDK and their dependents: minutes of CI).
+pub fn built_binaries() -> &'static Path {
+    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     let built = BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let profile = target_dir()
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let dir = target_dir();
         let mut cmd = Command::new(cargo);
-        cmd.arg("build").arg("--bins").arg("--quiet");
-        if profile == "release" {
+        cmd.args(["build", "--workspace", "--bins", "--tests", "--quiet"]);
+        if dir.file_name().is_some_and(|p| p == "release") {
             cmd.arg("--release");
         }
-        for p in PACKAGES {
-            cmd.arg("-p").arg(p);
-        }
         match cmd.status() {
-            Ok(s) if s.success() => Ok(()),
+            Ok(s) if s.success() => Ok(dir),
             Ok(s) => Err(format!("cargo build of the floe binaries failed: {s}")),
             Err(e) => Err(format!("cannot run cargo to build the floe binaries: {e}")),
         }
     });
-    if let Err(e) = built {
-        panic!("{e}");
+    match built {
+        Ok(dir) => dir,
+        Err(e) => panic!("{e}"),
     }
-    let path = target_dir().join(name);
+}
+
+/// The path of a floe binary of this build ([`built_binaries`]).
+pub fn bin(name: &str) -> PathBuf {
+    let path = built_binaries().join(name);
     assert!(
         path.exists(),
-        "no binary {name} in {} after building {PACKAGES:?} (run the workspace's tests, or cargo build -p the package of {name})",
-        target_dir().display()
+        "no binary {name} in {} after building the workspace's binaries",
+        path.parent().unwrap_or(Path::new("")).display()
     );
     path
 }

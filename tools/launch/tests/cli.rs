@@ -5,42 +5,27 @@
 mod common;
 use common::KillOnDrop;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 const UP: &str = env!("CARGO_BIN_EXE_floe-up");
 const LAUNCH: &str = env!("CARGO_BIN_EXE_floe-launch");
 
-/// The directory of this build's binaries, with the four floe processes built into it
-/// (once per test process, with the cargo that runs the tests) for the tests that start a
-/// stack: `floe up` finds them next to itself.
+/// The directory of this build's binaries, the four floe processes built into it (by the
+/// test harness, once per test process) for the tests that start a stack: `floe up` finds
+/// them next to itself.
 fn with_processes() -> &'static Path {
-    static BUILT: OnceLock<PathBuf> = OnceLock::new();
-    BUILT.get_or_init(|| {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .args(["build", "--bins", "--quiet"])
-            .args([
-                "-p",
-                "floe-sim",
-                "-p",
-                "floe-drive",
-                "-p",
-                "floe-slam",
-                "-p",
-                "floe-policy",
-            ])
-            .status()
-            .expect("cargo runs");
-        assert!(status.success(), "building the floe processes: {status}");
-        let dir = Path::new(UP).parent().unwrap().to_path_buf();
-        for b in ["floe-sim", "floe-drive", "floe-slam", "floe-policy"] {
-            assert!(dir.join(b).exists(), "{b} next to floe-up");
-        }
-        dir
-    })
+    let dir = floe_tests::built_binaries();
+    assert_eq!(
+        dir,
+        Path::new(UP).parent().unwrap(),
+        "floe-up in the harness's directory"
+    );
+    for b in ["floe-sim", "floe-drive", "floe-slam", "floe-policy"] {
+        assert!(dir.join(b).exists(), "{b} next to floe-up");
+    }
+    dir
 }
 
 fn unique_ns(tag: &str) -> String {
