@@ -54,6 +54,27 @@ pub fn built_binaries() -> &'static Path {
         let dir = target_dir();
         let mut cmd = Command::new(cargo);
         cmd.args(["build", "--workspace", "--bins", "--tests", "--quiet"]);
+        // Without the variables cargo sets for a test's run: build scripts that watch them
+        // (ring's watches CARGO_MANIFEST_DIR and CARGO_PKG_NAME) would see them changed
+        // from the test build's and run again, rebuilding rustls and Zenoh for every
+        // test package (a minute of CI each).
+        for (key, _) in std::env::vars_os() {
+            let key = key.to_string_lossy();
+            if key == "OUT_DIR"
+                || key == "CARGO_PRIMARY_PACKAGE"
+                || key == "CARGO_TARGET_TMPDIR"
+                || [
+                    "CARGO_PKG_",
+                    "CARGO_MANIFEST_",
+                    "CARGO_CRATE_",
+                    "CARGO_BIN_",
+                ]
+                .iter()
+                .any(|p| key.starts_with(p))
+            {
+                cmd.env_remove(&*key);
+            }
+        }
         if dir.file_name().is_some_and(|p| p == "release") {
             cmd.arg("--release");
         }
