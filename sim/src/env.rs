@@ -75,9 +75,7 @@ impl Env {
     }
 
     fn observe(&mut self) -> [f32; OBS_LEN] {
-        for (b, &i) in self.beams.iter_mut().zip(POLICY_BEAMS.iter()) {
-            *b = self.world.beam(i);
-        }
+        self.world.beams(&POLICY_BEAMS, &mut self.beams);
         let s = self.world.scenario();
         observation(&self.beams, self.odometry.pose(), s.goal, &s.lidar)
     }

@@ -45,7 +45,7 @@ impl Noise {
 
     /// 64 random bits for (stream, tick, index).
     pub fn bits(&self, stream: Stream, tick: u64, index: u64) -> u64 {
-        hash(hash(hash(self.seed ^ ((stream as u64) << 56)) ^ tick) ^ index)
+        self.tick(stream, tick).bits(index)
     }
 
     /// A uniform number in [0, 1).
@@ -55,7 +55,30 @@ impl Noise {
 
     /// A standard normal number (Box-Muller on two independent uniforms).
     pub fn gaussian(&self, stream: Stream, tick: u64, index: u64) -> f32 {
-        let b = self.bits(stream, tick, index);
+        self.tick(stream, tick).gaussian(index)
+    }
+
+    /// The random source of one (stream, tick): [`Noise::bits`] and [`Noise::gaussian`] of
+    /// every index, with the hash rounds they share done once (the same numbers).
+    pub fn tick(&self, stream: Stream, tick: u64) -> TickNoise {
+        TickNoise(hash(hash(self.seed ^ ((stream as u64) << 56)) ^ tick))
+    }
+}
+
+/// The random numbers of one (stream, tick) of an episode ([`Noise::tick`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickNoise(u64);
+
+impl TickNoise {
+    /// 64 random bits for `index`: [`Noise::bits`]`(stream, tick, index)`.
+    #[inline]
+    pub fn bits(&self, index: u64) -> u64 {
+        hash(self.0 ^ index)
+    }
+
+    /// A standard normal number for `index`: [`Noise::gaussian`]`(stream, tick, index)`.
+    pub fn gaussian(&self, index: u64) -> f32 {
+        let b = self.bits(index);
         // Two 32-bit halves; u1 in (0, 1] so ln(u1) is finite.
         let u1 = ((b >> 32) as f64 + 1.0) / 4_294_967_296.0;
         let u2 = (b & 0xFFFF_FFFF) as f64 / 4_294_967_296.0;

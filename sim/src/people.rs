@@ -36,6 +36,8 @@ pub struct Walker {
     cycle_len: f32,
     /// Arc length walked, modulo the cycle.
     u: f32,
+    /// Where `u` puts the person (kept with `u`: every beam of a scan asks).
+    position: Vec2,
     /// Whether the person stood still during the last step.
     pub stopped: bool,
 }
@@ -67,9 +69,11 @@ impl Walker {
             cycle,
             cycle_len: acc,
             u: 0.0,
+            position: Vec2::new(0.0, 0.0),
             stopped: false,
         };
         w.u = (phase.clamp(0.0, 1.0) * acc) % acc.max(f32::MIN_POSITIVE);
+        w.position = w.at(w.u).0;
         w
     }
 
@@ -93,7 +97,7 @@ impl Walker {
     }
 
     pub fn position(&self) -> Vec2 {
-        self.at(self.u).0
+        self.position
     }
 
     /// Unit walking direction.
@@ -121,6 +125,7 @@ impl Walker {
         }
         self.stopped = false;
         self.u = next_u.rem_euclid(self.cycle_len);
+        self.position = self.at(self.u).0;
     }
 
     /// Distance of the ray `origin + t * dir` (unit `dir`) to this person's disc, if it hits.

@@ -288,11 +288,9 @@ impl World {
         best
     }
 
-    /// The true distance along beam `i`, if anything is within range.
-    fn beam_truth(&self, i: usize) -> Option<f32> {
-        let pose = self.base.pose;
-        let dir = self.beam_direction(i, pose.theta.sin_cos());
-        let origin = pose.position();
+    /// The true distance along the beam from `origin` in direction `dir`, if anything is
+    /// within range.
+    fn beam_truth(&self, origin: Vec2, dir: Vec2) -> Option<f32> {
         let max = self.scenario.lidar.range_max;
         let walls = self.map.cast_ray(origin, dir, max);
         self.people_along(origin, dir, max, walls)
@@ -300,8 +298,23 @@ impl World {
 
     /// The reading of beam `i` at this tick, noise included (see `lidar` for conventions).
     pub fn beam(&self, i: usize) -> f32 {
-        let n = self.noise.gaussian(Stream::Lidar, self.tick, i as u64);
-        self.scenario.lidar.reading(self.beam_truth(i), n)
+        let mut out = [0.0];
+        self.beams(&[i], &mut out);
+        out[0]
+    }
+
+    /// The readings of the beams `indices` at this tick into `out` (one each, in order): the
+    /// same numbers as [`World::beam`] beam by beam, with the heading's sine and cosine and
+    /// the tick's noise computed once.
+    pub fn beams(&self, indices: &[usize], out: &mut [f32]) {
+        let pose = self.base.pose;
+        let sin_cos = pose.theta.sin_cos();
+        let origin = pose.position();
+        let noise = self.noise.tick(Stream::Lidar, self.tick);
+        for (r, &i) in out.iter_mut().zip(indices) {
+            let truth = self.beam_truth(origin, self.beam_direction(i, sin_cos));
+            *r = self.scenario.lidar.reading(truth, noise.gaussian(i as u64));
+        }
     }
 
     /// The full 360-beam scan at this tick: the same readings as [`World::beam`] beam by
@@ -315,9 +328,10 @@ impl World {
         let mut walls = [None; SCAN_BEAMS];
         let angle_0 = pose.theta + crate::lidar::beam_angle(0);
         self.map.cast_fan(origin, angle_0, &dirs, max, &mut walls);
+        let noise = self.noise.tick(Stream::Lidar, self.tick);
         for (i, r) in out.iter_mut().enumerate() {
             let truth = self.people_along(origin, dirs[i], max, walls[i]);
-            let n = self.noise.gaussian(Stream::Lidar, self.tick, i as u64);
+            let n = noise.gaussian(i as u64);
             *r = self.scenario.lidar.reading(truth, n);
         }
     }

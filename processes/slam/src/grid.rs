@@ -135,9 +135,8 @@ pub struct ScrollingGrid {
     params: GridParams,
     /// Log-odds, row-major, stride `GRID_W`, row 0 at the origin's y.
     cells: Box<[i8; GRID_CELLS]>,
-    /// One bit per cell: updated by the scan being integrated (at most one update per scan);
-    /// cleared at the start of each scan (8 KiB).
-    updated: Box<UpdatedBits>,
+    /// Which cells the scan being integrated updated already (at most one update per scan).
+    updated: Box<UpdateMarks>,
     /// World cell index (`floor(world / resolution)`) of local cell (0, 0).
     origin: (i64, i64),
     /// Beam unit vectors in the robot frame.
@@ -179,7 +178,10 @@ impl ScrollingGrid {
         let mut g = Self {
             params,
             cells: boxed_array(0),
-            updated: Box::new(UpdatedBits([0; UPDATED_WORDS])),
+            updated: Box::new(UpdateMarks {
+                scan: 1,
+                marks: [0; GRID_CELLS],
+            }),
             origin: (0, 0),
             directions: beam_directions(),
             paused: Box::new([Dda::EMPTY; SCAN_BEAMS]),
@@ -352,7 +354,7 @@ impl ScrollingGrid {
     }
 
     fn next_generation(&mut self) {
-        self.updated.0.fill(0);
+        self.updated.next_scan();
     }
 
     /// Integrates one 360-beam scan taken at `pose` (world frame): re-centres if needed
@@ -487,24 +489,32 @@ pub(crate) fn local_index(ix: i32, iy: i32) -> Option<usize> {
     ((ix as u32 as usize) < W && (iy as u32 as usize) < H).then(|| iy as usize * W + ix as usize)
 }
 
-const UPDATED_WORDS: usize = GRID_CELLS / 64;
-
-/// One bit per cell.
-struct UpdatedBits([u64; UPDATED_WORDS]);
-
-impl Clone for UpdatedBits {
-    fn clone(&self) -> Self {
-        Self(self.0)
-    }
+/// One mark per cell: the number (mod 255, never 0) of the last scan that updated it. A byte
+/// per cell rather than a bit: the cells a beam crosses are neighbours, and with a bit set
+/// each cell's test read back the word the previous cell's update had just written (a
+/// store-to-load chain per cell: about a third of the tracing time in a profile).
+#[derive(Clone)]
+struct UpdateMarks {
+    scan: u8,
+    marks: [u8; GRID_CELLS],
 }
 
-impl UpdatedBits {
-    /// Marks cell `k`; whether it was unmarked.
+impl UpdateMarks {
+    /// Starts a scan: no cell updated yet (a full clear only every 255 scans).
+    fn next_scan(&mut self) {
+        if self.scan == u8::MAX {
+            self.marks.fill(0);
+            self.scan = 1;
+        } else {
+            self.scan += 1;
+        }
+    }
+
+    /// Marks cell `k`; whether it was unmarked in this scan.
     #[inline]
     fn first_time(&mut self, k: usize) -> bool {
-        let (word, bit) = (&mut self.0[k >> 6], 1u64 << (k & 63));
-        let first = *word & bit == 0;
-        *word |= bit;
+        let first = self.marks[k] != self.scan;
+        self.marks[k] = self.scan;
         first
     }
 }
@@ -520,10 +530,13 @@ struct FreeUpdate {
 
 impl FreeUpdate {
     #[inline]
-    fn apply(&self, cells: &mut [i8; GRID_CELLS], updated: &mut UpdatedBits, k: usize) {
-        if updated.first_time(k) {
-            cells[k] = cells[k].saturating_sub(self.miss).clamp(self.min, self.max);
-        }
+    fn apply(&self, cells: &mut [i8; GRID_CELLS], updated: &mut UpdateMarks, k: usize) {
+        let first = updated.first_time(k);
+        let old = cells[k];
+        let new = old.saturating_sub(self.miss).clamp(self.min, self.max);
+        // a select, not a branch: near the robot most cells were crossed already, farther
+        // out most were not, and the two mix along every beam
+        cells[k] = if first { new } else { old };
     }
 }
 

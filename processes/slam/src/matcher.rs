@@ -176,11 +176,13 @@ impl ScanMatcher {
                 // d S / d theta = (-ry, rx)
                 let j = [f64::from(gx), f64::from(gy), f64::from(gy * rx - gx * ry)];
                 let r = f64::from(1.0 - m);
-                for (row, &ja) in h.iter_mut().zip(&j) {
-                    for (cell, &jb) in row.iter_mut().zip(&j) {
-                        *cell += ja * jb;
-                    }
-                }
+                // the upper triangle only (h is symmetric; mirrored after the sum)
+                h[0][0] += j[0] * j[0];
+                h[0][1] += j[0] * j[1];
+                h[0][2] += j[0] * j[2];
+                h[1][1] += j[1] * j[1];
+                h[1][2] += j[1] * j[2];
+                h[2][2] += j[2] * j[2];
                 for (bk, &jk) in b.iter_mut().zip(&j) {
                     *bk += jk * r;
                 }
@@ -188,6 +190,7 @@ impl ScanMatcher {
             if points < self.params.min_points {
                 return rejected(points);
             }
+            (h[1][0], h[2][0], h[2][1]) = (h[0][1], h[0][2], h[1][2]);
             let prior = [
                 f64::from(self.params.prior_shift),
                 f64::from(self.params.prior_shift),
