@@ -282,9 +282,8 @@ pub fn realtime(
     last_e2e(&run.ends)
 }
 
-/// The e2e latency of the last of `ends` (floe-sim's summary of its last episode).
 /// The median over episodes of one of their e2e figures (0 without episodes).
-pub fn e2e_median(xs: &[E2e], f: fn(&E2e) -> f64) -> f64 {
+fn e2e_median(xs: &[E2e], f: fn(&E2e) -> f64) -> f64 {
     crate::stats::median(&xs.iter().map(f).collect::<Vec<_>>()).unwrap_or(0.0)
 }
 
@@ -350,6 +349,7 @@ pub fn realtime_stack(
         .map_err(|e| e.to_string())
 }
 
+/// The e2e latency of the last of `ends` (floe-sim's summary of its last episode).
 pub fn last_e2e(ends: &[EpisodeEnd]) -> Result<E2e, String> {
     ends.last()
         .map(|e| E2e::of(&e.summary))
