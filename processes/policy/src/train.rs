@@ -40,7 +40,7 @@
 //! assert!((after - 5.0).abs() < (before - 5.0).abs());
 //! ```
 
-use nalgebra::SMatrix;
+use nalgebra::{DMatrixView, DMatrixViewMut, Dyn, SMatrix};
 use sim::observation::OBS_LEN;
 use sim::robot::N_ACTIONS;
 
@@ -98,6 +98,15 @@ impl Mlp {
         }
     }
 
+    /// `self += rate (other - self)`, elementwise: one step of a moving average.
+    pub fn lerp_towards(&mut self, other: &Mlp, rate: f32) {
+        for (a, b) in slices_mut(self).into_iter().zip(slices(other)) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += rate * (*y - *x);
+            }
+        }
+    }
+
     /// The Euclidean norm of all parameters (of a gradient, typically).
     pub fn norm(&self) -> f32 {
         slices(self)
@@ -113,9 +122,7 @@ impl Mlp {
 #[derive(Debug, Clone)]
 pub struct Workspace<const N: usize> {
     x: Box<SMatrix<f32, OBS_LEN, N>>,
-    xt: Box<SMatrix<f32, N, OBS_LEN>>,
     h1: Box<SMatrix<f32, HIDDEN, N>>,
-    h1t: Box<SMatrix<f32, N, HIDDEN>>,
     h2: Box<SMatrix<f32, HIDDEN, N>>,
     h2t: Box<SMatrix<f32, N, HIDDEN>>,
     q: Box<SMatrix<f32, N_ACTIONS, N>>,
@@ -134,9 +141,7 @@ impl<const N: usize> Workspace<N> {
     pub fn new() -> Self {
         Self {
             x: Box::new(SMatrix::zeros()),
-            xt: Box::new(SMatrix::zeros()),
             h1: Box::new(SMatrix::zeros()),
-            h1t: Box::new(SMatrix::zeros()),
             h2: Box::new(SMatrix::zeros()),
             h2t: Box::new(SMatrix::zeros()),
             q: Box::new(SMatrix::zeros()),
@@ -156,12 +161,12 @@ impl<const N: usize> Workspace<N> {
     /// The batch's Q-values (`5 x N`) under `net`; keeps the activations for
     /// [`Workspace::backward`].
     pub fn forward(&mut self, net: &Mlp) -> &SMatrix<f32, N_ACTIONS, N> {
-        self.h1.gemm(1.0, net.w1.as_ref(), self.x.as_ref(), 0.0);
+        gemm_nn(&mut self.h1, &net.w1, &self.x, 0.0);
         for mut c in self.h1.column_iter_mut() {
             c += &net.b1;
             c.apply(|v| *v = v.max(0.0));
         }
-        self.h2.gemm(1.0, net.w2.as_ref(), self.h1.as_ref(), 0.0);
+        gemm_nn(&mut self.h2, &net.w2, &self.h1, 0.0);
         for mut c in self.h2.column_iter_mut() {
             c += &net.b2;
             c.apply(|v| *v = v.max(0.0));
@@ -189,8 +194,6 @@ impl<const N: usize> Workspace<N> {
     /// same `net`.
     pub fn backward(&mut self, net: &Mlp, grads: &mut Mlp) {
         self.h2.transpose_to(self.h2t.as_mut());
-        self.h1.transpose_to(self.h1t.as_mut());
-        self.x.transpose_to(self.xt.as_mut());
         // Output layer.
         grads.w3.gemm(1.0, self.dq.as_ref(), self.h2t.as_ref(), 1.0);
         for c in self.dq.column_iter() {
@@ -203,22 +206,91 @@ impl<const N: usize> Workspace<N> {
                 *d = 0.0
             }
         });
-        grads.w2.gemm(1.0, self.d2.as_ref(), self.h1t.as_ref(), 1.0);
+        gemm_nt(&mut grads.w2, &self.d2, &self.h1, 1.0);
         for c in self.d2.column_iter() {
             grads.b2 += c;
         }
         // First hidden layer.
-        self.d1.gemm_tr(1.0, net.w2.as_ref(), self.d2.as_ref(), 0.0);
+        gemm_tn(&mut self.d1, &net.w2, &self.d2, 0.0);
         self.d1.zip_apply(self.h1.as_ref(), |d, h| {
             if h <= 0.0 {
                 *d = 0.0
             }
         });
-        grads.w1.gemm(1.0, self.d1.as_ref(), self.xt.as_ref(), 1.0);
+        gemm_nt(&mut grads.w1, &self.d1, &self.x, 1.0);
         for c in self.d1.column_iter() {
             grads.b1 += c;
         }
     }
+}
+
+// The products of the layers 64 wide. nalgebra's statically sized `gemm` is a plain
+// loop; its dynamically sized one hands matrices over 5 x 5 to `matrixmultiply`, which
+// blocks for the caches and picks the CPU's widest SIMD (FMA where there is one) at run
+// time: about twice as fast here. So the last bits of a trained network depend on the
+// CPU's instruction set (one machine reproduces itself bit for bit). Smaller products
+// stay static: nalgebra's dynamic fallback loop is not for strided (transposed) views.
+
+/// Whether `matrixmultiply` takes a product of these sizes (nalgebra's threshold).
+const fn blocked(rows: usize, inner: usize, cols: usize) -> bool {
+    rows > 5 && inner > 5 && cols > 5
+}
+
+/// `c = a b + beta c`.
+fn gemm_nn<const R: usize, const K: usize, const C: usize>(
+    c: &mut SMatrix<f32, R, C>,
+    a: &SMatrix<f32, R, K>,
+    b: &SMatrix<f32, K, C>,
+    beta: f32,
+) {
+    if blocked(R, K, C) {
+        dynamic(c).gemm(1.0, &view(a), &view(b), beta);
+    } else {
+        c.gemm(1.0, a, b, beta);
+    }
+}
+
+/// `c = a^T b + beta c`.
+fn gemm_tn<const K: usize, const R: usize, const C: usize>(
+    c: &mut SMatrix<f32, R, C>,
+    a: &SMatrix<f32, K, R>,
+    b: &SMatrix<f32, K, C>,
+    beta: f32,
+) {
+    if blocked(R, K, C) {
+        dynamic(c).gemm(1.0, &view_t(a), &view(b), beta);
+    } else {
+        c.gemm_tr(1.0, a, b, beta);
+    }
+}
+
+/// `c = a b^T + beta c`.
+fn gemm_nt<const R: usize, const K: usize, const C: usize>(
+    c: &mut SMatrix<f32, R, C>,
+    a: &SMatrix<f32, R, K>,
+    b: &SMatrix<f32, C, K>,
+    beta: f32,
+) {
+    if blocked(R, K, C) {
+        dynamic(c).gemm(1.0, &view(a), &view_t(b), beta);
+    } else {
+        c.gemm(1.0, a, &b.transpose(), beta);
+    }
+}
+
+fn dynamic<const R: usize, const C: usize>(m: &mut SMatrix<f32, R, C>) -> DMatrixViewMut<'_, f32> {
+    DMatrixViewMut::from_slice(m.as_mut_slice(), R, C)
+}
+
+fn view<const R: usize, const C: usize>(m: &SMatrix<f32, R, C>) -> DMatrixView<'_, f32, Dyn, Dyn> {
+    DMatrixView::from_slice_with_strides(m.as_slice(), R, C, 1, R)
+}
+
+/// `m` transposed without a copy: element `(i, j)` is `m[(j, i)]`.
+fn view_t<const R: usize, const C: usize>(
+    m: &SMatrix<f32, R, C>,
+) -> DMatrixView<'_, f32, Dyn, Dyn> {
+    DMatrixView::from_slice_with_strides(m.as_slice(), C, R, R, 1)
 }
 
 /// The TD loss on the chosen action's Q-value.

@@ -284,6 +284,7 @@ pub struct TrainerRun {
     pub env_steps_per_s: f64,
     pub updates_per_s: f64,
     pub env_steps: u64,
+    pub updates: u64,
     pub wall_s: f64,
 }
 
@@ -300,6 +301,7 @@ pub fn parse_trainer(line: &str) -> Result<TrainerRun, String> {
         env_steps_per_s: f("env_steps_per_s")?,
         updates_per_s: f("updates_per_s")?,
         env_steps: f("env_steps")? as u64,
+        updates: f("updates")? as u64,
         wall_s: f("wall_s")?,
     })
 }
@@ -380,8 +382,11 @@ pub fn train_figures(
                 Some(one.updates_per_s),
                 Some(two.updates_per_s),
                 format!(
-                    "floe-train --algo dqn, {} episodes of {SCENARIO} from scratch ({} and {} env steps), one update of 64 per 2 env steps",
-                    b.train_episodes, one.env_steps, two.env_steps
+                    "floe-train --algo dqn with its default learner, {} episodes of {SCENARIO} from scratch ({} and {} env steps), one update of 64 per {:.1} env steps",
+                    b.train_episodes,
+                    one.env_steps,
+                    two.env_steps,
+                    one.env_steps as f64 / one.updates.max(1) as f64
                 ),
             )
         }
@@ -417,7 +422,7 @@ mod tests {
     #[test]
     fn trainer_summary_parses() {
         let r = parse_trainer(r#"{"algo":"dqn","env_steps":1424,"env_steps_per_s":5416.2,"updates":680,"updates_per_s":2586.4,"wall_s":0.26}"#).unwrap();
-        assert_eq!(r.env_steps, 1424);
+        assert_eq!((r.env_steps, r.updates), (1424, 680));
         assert_eq!(
             (r.env_steps_per_s, r.updates_per_s, r.wall_s),
             (5416.2, 2586.4, 0.26)

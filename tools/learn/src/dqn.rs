@@ -1,19 +1,34 @@
-//! Deep Q-learning, the paper's Algorithm 2, with Table 2's settings as defaults.
+//! Deep Q-learning, the paper's Algorithm 2 (its network, actions, observation, batch and
+//! gamma), with a learner made to be fast and reproducible: several environments, n-step
+//! returns, Double DQN targets, and two threads that compute the same numbers as one.
 //!
-//! Two *lanes*, each an environment and half of every minibatch, advance in lockstep:
+//! The environments are split into two *halves*, each with half of every minibatch.
+//! Every *round*:
 //!
-//! 1. phase A, in parallel (one thread per lane): the lane computes the gradient of the TD
-//!    loss on its 32 of the 64 transitions sampled last round (targets from the target
-//!    network; with Double DQN the online network picks the next action), and steps its
-//!    environment once with the online network, epsilon-greedy;
-//! 2. phase B, on thread 0 alone: the two half gradients are added (in lane order), Adam
-//!    steps, the target network is copied every `target_update` updates, both lanes'
-//!    transitions enter the replay ring (lane 0 first), finished episodes are recorded and
-//!    replaced, and the next minibatch is drawn.
+//! 1. phase A, in parallel (one thread per half): the half computes the gradient of the TD
+//!    loss on its 32 of the 64 transitions drawn last round (targets from the target
+//!    network, the online network picking the next action), and steps each of its
+//!    environments once with the online network, epsilon-greedy;
+//! 2. phase B, on thread 0 alone: the two half gradients are added (in half order), Adam
+//!    steps, the target network is copied every `target_update` updates, the rounds's
+//!    transitions enter the replay ring (environment order), finished episodes are
+//!    recorded and replaced, and the next minibatch is drawn.
 //!
-//! So every two environment steps make one update of 64, and the result does not depend
-//! on the thread count or on timing: the same seed gives the same network, bit for bit
-//! (`--threads 1` computes the same thing on one core).
+//! So `envs` environment steps make one update of 64 (with `update_every` 1), and the
+//! result does not depend on the thread count or on timing: the same seed gives the same
+//! network, bit for bit (`--threads 1` computes the same thing on one core). The second
+//! thread lives for the whole run: the half it works on and a handle to the shared
+//! networks and replay go to it and come back every round (moves, no copies), so phase B
+//! owns everything again.
+//!
+//! An environment's transitions carry *n-step returns*: from the observation at step t,
+//! the discounted rewards of steps t..t+n and the observation at t+n, whose value is
+//! discounted by `gamma^n` (fewer steps, and no bootstrap, when the episode ends first).
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::thread::JoinHandle;
 
 use floe_policy::mlp::Mlp;
 use floe_policy::train::{Adam, BATCH, Loss, Workspace, td_grad};
@@ -31,8 +46,12 @@ use sim::rng::SeedableRng;
 use crate::trainer::{Algorithm, Finished, LoopConfig, Session};
 use crate::{SplitMix64, below, mix, unit};
 
-const LANES: usize = 2;
-const HALF: usize = BATCH / LANES;
+const HALVES: usize = 2;
+const HALF: usize = BATCH / HALVES;
+
+/// The most environments (`--envs`) and the longest n-step return (`--n-step`).
+pub const MAX_ENVS: usize = 64;
+pub const MAX_N_STEP: usize = 16;
 
 /// The DQN's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,21 +73,32 @@ pub struct DqnConfig {
     pub threads: usize,
     pub validation_seeds: usize,
     pub shaping: Shaping,
-    /// Lockstep rounds (two environment steps each) per update: 1 is one update of 64
-    /// every two environment steps.
+    /// Rounds (one step of every environment each) per update.
     pub update_every: u64,
+    /// Environments stepping together, an even number in `2..=MAX_ENVS`.
+    pub envs: usize,
+    /// Steps in each return, `1..=MAX_N_STEP` (1: the paper's one-step target).
+    pub n_step: usize,
+    /// The learning rate falls linearly with the finished episodes to this fraction of
+    /// `learning_rate` at the last one (1: constant, the paper's).
+    pub lr_final: f32,
+    /// The validated and shipped network is an exponential moving average of the online
+    /// network's weights, updated by this fraction every update (0: the online network
+    /// itself, the paper's).
+    pub average: f32,
 }
 
 impl Default for DqnConfig {
     fn default() -> Self {
         Self {
             schedule: LoopConfig {
-                episodes: 3000,
+                episodes: 6000,
                 seed: 1,
                 eps_start: 1.0,
-                eps_decay: 0.99,
+                eps_decay: 0.998,
                 eps_min: 0.05,
-                validate_every: 100,
+                validate_every: 500,
+                validate_from: 4000,
             },
             gamma: 0.99,
             learning_rate: 2.5e-4,
@@ -82,6 +112,10 @@ impl Default for DqnConfig {
             validation_seeds: 6,
             shaping: Shaping::Geodesic,
             update_every: 1,
+            envs: 16,
+            n_step: 3,
+            lr_final: 0.1,
+            average: 0.0,
         }
     }
 }
@@ -100,25 +134,84 @@ impl DqnConfig {
             "loss": self.loss.as_str(),
             "double_dqn": self.double,
             "reward_scale": self.reward_scale,
-            "env_steps_per_update": LANES as u64 * self.update_every.max(1),
+            "envs": self.envs,
+            "n_step": self.n_step,
+            "learning_rate_final_fraction": self.lr_final,
+            "weight_average_rate": self.average,
+            "env_steps_per_update": self.envs as u64 * self.update_every.max(1),
             "validation_seeds": self.validation_seeds,
             "progress_shaping": self.shaping.as_str(),
         }))
     }
+
+    /// The learning rate after `done` of the run's episodes.
+    pub fn learning_rate_at(&self, done: u64) -> f32 {
+        let total = self.schedule.episodes.max(1) as f32;
+        let progress = (done as f32 / total).clamp(0.0, 1.0);
+        self.learning_rate * (1.0 - progress * (1.0 - self.lr_final))
+    }
+
+    fn envs_per_half(&self) -> usize {
+        (self.envs / HALVES).clamp(1, MAX_ENVS / HALVES)
+    }
 }
 
-struct Learner {
+/// What both threads read in phase A and thread 0 alone changes in phase B.
+struct Shared {
     online: Mlp,
     target: Mlp,
-    adam: Adam,
     replay: Replay,
     batch: [usize; BATCH],
     has_batch: bool,
-    updates: u64,
-    gsum: Mlp,
 }
 
-struct Lane {
+/// The last `n` steps of an environment whose return is not complete yet.
+struct NStep {
+    /// (observation, action, learner's reward), oldest first; at most `n` long.
+    steps: VecDeque<([f32; OBS_LEN], u8, f32)>,
+}
+
+impl NStep {
+    fn new(n: usize) -> Self {
+        Self {
+            steps: VecDeque::with_capacity(n + 1),
+        }
+    }
+
+    /// Files a step that led to `next` (terminal if `done`) and emits the transitions it
+    /// completes, oldest first: one once `n` steps are pending, all of them at the end.
+    fn push(
+        &mut self,
+        cfg: &DqnConfig,
+        step: ([f32; OBS_LEN], u8, f32),
+        next: &[f32; OBS_LEN],
+        done: bool,
+        out: &mut Vec<Transition>,
+    ) {
+        self.steps.push_back(step);
+        let n = cfg.n_step.clamp(1, MAX_N_STEP);
+        while !self.steps.is_empty() && (done || self.steps.len() >= n) {
+            let mut ret = 0.0f32;
+            let mut discount = 1.0f32;
+            for (_, _, r) in &self.steps {
+                ret += discount * r;
+                discount *= cfg.gamma;
+            }
+            if let Some((obs, action, _)) = self.steps.pop_front() {
+                out.push(Transition {
+                    obs,
+                    next_obs: *next,
+                    reward: ret,
+                    discount: if done { 0.0 } else { discount },
+                    action,
+                });
+            }
+        }
+    }
+}
+
+/// One environment and its episode.
+struct Slot {
     env: Env,
     shaper: Shaper,
     label: String,
@@ -127,13 +220,37 @@ struct Lane {
     epsilon: f32,
     ep_return: f32,
     ep_steps: u64,
-    pending: Option<Transition>,
+    nstep: NStep,
+    /// Transitions completed by this round's step, for the replay.
+    out: Vec<Transition>,
+    /// Whether the slot has stepped this round (it has an episode).
+    stepped: bool,
     finished: Option<Outcome>,
+}
+
+/// The environments and the minibatch half one thread works on.
+struct Half {
+    index: usize,
+    slots: Vec<Slot>,
     ws: Workspace<HALF>,
     ws_next: Workspace<HALF>,
     grads: Mlp,
     has_grad: bool,
     loss: f32,
+}
+
+impl Half {
+    fn new(index: usize) -> Self {
+        Self {
+            index,
+            slots: Vec::new(),
+            ws: Workspace::new(),
+            ws_next: Workspace::new(),
+            grads: Mlp::zeros(),
+            has_grad: false,
+            loss: 0.0,
+        }
+    }
 }
 
 fn argmax(q: &[f32; N_ACTIONS]) -> usize {
@@ -146,15 +263,16 @@ fn argmax(q: &[f32; N_ACTIONS]) -> usize {
     best
 }
 
-fn phase_a(cfg: &DqnConfig, learner: &Learner, lane: &mut Lane, half: usize) {
-    lane.has_grad = false;
-    if learner.has_batch {
-        let idx = &learner.batch[half * HALF..(half + 1) * HALF];
-        let tr = |j: usize| learner.replay.get(idx[j]);
-        lane.ws_next.load(|j| &tr(j).next_obs);
-        let q_target = *lane.ws_next.forward(&learner.target);
+/// Phase A for one half: its half gradient, then one step of each of its environments.
+fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
+    half.has_grad = false;
+    if shared.has_batch {
+        let idx = &shared.batch[half.index * HALF..(half.index + 1) * HALF];
+        let tr = |j: usize| shared.replay.get(idx[j]);
+        half.ws_next.load(|j| &tr(j).next_obs);
+        let q_target = *half.ws_next.forward(&shared.target);
         let q_online = if cfg.double {
-            Some(*lane.ws_next.forward(&learner.online))
+            Some(*half.ws_next.forward(&shared.online))
         } else {
             None
         };
@@ -168,43 +286,114 @@ fn phase_a(cfg: &DqnConfig, learner: &Learner, lane: &mut Lane, half: usize) {
                 Some(q) => col[argmax(&std::array::from_fn(|a| q[(a, j)]))],
                 None => col[argmax(&col)],
             };
-            targets[j] = t.reward + if t.done { 0.0 } else { cfg.gamma * next };
+            targets[j] = t.reward + t.discount * next;
         }
-        lane.ws.load(|j| &tr(j).obs);
-        lane.ws.forward(&learner.online);
-        lane.grads.zero();
-        lane.loss = td_grad(&mut lane.ws, &actions, &targets, cfg.loss, BATCH);
-        lane.ws.backward(&learner.online, &mut lane.grads);
-        lane.has_grad = true;
+        half.ws.load(|j| &tr(j).obs);
+        half.ws.forward(&shared.online);
+        half.grads.zero();
+        half.loss = td_grad(&mut half.ws, &actions, &targets, cfg.loss, BATCH);
+        half.ws.backward(&shared.online, &mut half.grads);
+        half.has_grad = true;
     }
-    // Act.
-    let action = if unit(&mut lane.rng) < lane.epsilon {
-        below(&mut lane.rng, N_ACTIONS)
-    } else {
-        argmax(&learner.online.forward(&lane.obs))
-    };
-    let step = lane.env.step(action);
-    lane.pending = Some(Transition {
-        obs: lane.obs,
-        next_obs: step.obs,
-        reward: lane.shaper.reward(&lane.env, &step) * cfg.reward_scale,
-        action: action as u8,
-        done: step.done,
-    });
-    lane.ep_return += step.reward;
-    lane.ep_steps += 1;
-    lane.obs = step.obs;
-    lane.finished = step.done.then_some(step.outcome);
+    for slot in &mut half.slots {
+        slot.stepped = false;
+        if slot.finished.is_some() {
+            continue; // no next episode: the run is ending
+        }
+        let action = if unit(&mut slot.rng) < slot.epsilon {
+            below(&mut slot.rng, N_ACTIONS)
+        } else {
+            argmax(&shared.online.forward(&slot.obs))
+        };
+        let step = slot.env.step(action);
+        let reward = slot.shaper.reward(&slot.env, &step) * cfg.reward_scale;
+        slot.out.clear();
+        let filed = (slot.obs, action as u8, reward);
+        slot.nstep
+            .push(cfg, filed, &step.obs, step.done, &mut slot.out);
+        slot.ep_return += step.reward;
+        slot.ep_steps += 1;
+        slot.obs = step.obs;
+        slot.stepped = true;
+        slot.finished = step.done.then_some(step.outcome);
+    }
 }
 
-/// Deep Q-learning as an [`Algorithm`] of the shared loop: two lanes, phase A in
+/// Phase A's second thread: it gets a half and the shared state, works, and gives the
+/// half back (dropping its handle on the shared state first, so that phase B owns it).
+struct Worker {
+    to: Option<SyncSender<(Box<Half>, Arc<Shared>)>>,
+    from: Receiver<Box<Half>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    fn spawn(cfg: DqnConfig) -> Self {
+        let (to, inbox) = sync_channel::<(Box<Half>, Arc<Shared>)>(1);
+        let (outbox, from) = sync_channel::<Box<Half>>(1);
+        let thread = std::thread::Builder::new()
+            .name("dqn-phase-a".into())
+            .spawn(move || {
+                while let Ok((mut half, shared)) = recv_spinning(&inbox) {
+                    phase_a(&cfg, &shared, &mut half);
+                    drop(shared);
+                    if outbox.send(half).is_err() {
+                        break;
+                    }
+                }
+            })
+            .ok();
+        Self {
+            to: Some(to),
+            from,
+            thread,
+        }
+    }
+}
+
+/// Receives, polling for up to about a millisecond before blocking. Blocking at once
+/// costs a wake-up per hand-over, and on a virtual machine waking an idle vCPU can take
+/// as long as the half round itself; the other side's part of a round is much shorter
+/// than the spin (phase B, or the other half), and a long pause (a validation) ends up
+/// blocking.
+fn recv_spinning<T>(rx: &Receiver<T>) -> Result<T, std::sync::mpsc::RecvError> {
+    let start = std::time::Instant::now();
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(std::sync::mpsc::RecvError),
+            Err(TryRecvError::Empty) if start.elapsed() < SPIN => std::hint::spin_loop(),
+            Err(TryRecvError::Empty) => return rx.recv(),
+        }
+    }
+}
+
+/// How long [`recv_spinning`] polls.
+const SPIN: std::time::Duration = std::time::Duration::from_millis(1);
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.to = None; // ends the worker's loop
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Deep Q-learning as an [`Algorithm`] of the shared loop: phase A in
 /// [`Algorithm::act`], phase B in [`Algorithm::update`].
 pub struct Dqn<'c> {
     cfg: &'c DqnConfig,
-    learner: Learner,
-    /// Created by the first [`Algorithm::begin`] of each lane; kept (with its buffers and
-    /// its exploration stream) from episode to episode.
-    lanes: Vec<Lane>,
+    shared: Arc<Shared>,
+    adam: Adam,
+    gsum: Mlp,
+    /// The moving average of the online network (with `average > 0`).
+    averaged: Mlp,
+    updates: u64,
+    halves: [Box<Half>; HALVES],
+    /// Stands in for half 1 while the worker has it (allocated once).
+    placeholder: Option<Box<Half>>,
+    worker: Option<Worker>,
     batch_rng: SplitMix64,
     loss_ema: f32,
     round: u64,
@@ -214,19 +403,23 @@ impl<'c> Dqn<'c> {
     /// A fresh learner: the online and target networks seeded from `cfg.schedule.seed`.
     pub fn new(cfg: &'c DqnConfig) -> Self {
         let net = Mlp::new_seeded(mix(cfg.schedule.seed, 0x0E7));
+        let averaged = net.clone();
         Self {
             cfg,
-            learner: Learner {
+            shared: Arc::new(Shared {
                 target: net.clone(),
                 online: net,
-                adam: Adam::new(cfg.learning_rate),
                 replay: Replay::new(cfg.replay_capacity),
                 batch: [0; BATCH],
                 has_batch: false,
-                updates: 0,
-                gsum: Mlp::zeros(),
-            },
-            lanes: Vec::with_capacity(LANES),
+            }),
+            adam: Adam::new(cfg.learning_rate),
+            gsum: Mlp::zeros(),
+            averaged,
+            updates: 0,
+            halves: [Box::new(Half::new(0)), Box::new(Half::new(1))],
+            placeholder: (cfg.threads >= 2).then(|| Box::new(Half::new(1))),
+            worker: (cfg.threads >= 2).then(|| Worker::spawn(cfg.clone())),
             batch_rng: SplitMix64::seed_from_u64(mix(cfg.schedule.seed, 0xBA7C)),
             loss_ema: 0.0,
             round: 0,
@@ -237,55 +430,70 @@ impl<'c> Dqn<'c> {
 impl Algorithm for Dqn<'_> {
     type Policy = Mlp;
     const NAME: &'static str = "dqn";
-    const LANES: usize = LANES;
+
+    fn lanes(&self) -> usize {
+        self.cfg.envs_per_half() * HALVES
+    }
 
     fn begin(&mut self, lane: usize, spec: EpisodeSpec, epsilon: f32) {
+        let per_half = self.cfg.envs_per_half();
+        let (h, k) = (lane / per_half, lane % per_half);
         let mut env = Env::new(spec.scenario);
         let obs = env.reset(spec.seed);
         let shaper = Shaper::new(self.cfg.shaping, spec.prepared.field.clone(), &env);
-        if let Some(l) = self.lanes.get_mut(lane) {
-            // Keep the lane's buffers and stream; replace the episode.
-            l.env = env;
-            l.shaper = shaper;
-            l.label = spec.label;
-            l.obs = obs;
-            l.epsilon = epsilon;
-            l.ep_return = 0.0;
-            l.ep_steps = 0;
+        let half = &mut self.halves[h.min(HALVES - 1)];
+        if let Some(s) = half.slots.get_mut(k) {
+            // Keep the slot's buffers and stream; replace the episode.
+            s.env = env;
+            s.shaper = shaper;
+            s.label = spec.label;
+            s.obs = obs;
+            s.epsilon = epsilon;
+            s.ep_return = 0.0;
+            s.ep_steps = 0;
+            s.finished = None;
             return;
         }
-        self.lanes.push(Lane {
+        let n = self.cfg.n_step.clamp(1, MAX_N_STEP);
+        half.slots.push(Slot {
             env,
             shaper,
             label: spec.label,
             obs,
+            // Lanes 0 and 1 keep the streams of the two-lane learner before `--envs`.
             rng: SplitMix64::seed_from_u64(mix(self.cfg.schedule.seed ^ 0xAC7, lane as u64)),
             epsilon,
             ep_return: 0.0,
             ep_steps: 0,
-            pending: None,
+            nstep: NStep::new(n),
+            out: Vec::with_capacity(n),
+            stepped: false,
             finished: None,
-            ws: Workspace::new(),
-            ws_next: Workspace::new(),
-            grads: Mlp::zeros(),
-            has_grad: false,
-            loss: 0.0,
         });
     }
 
-    /// Phase A: every lane's half gradient and step, lane 1 on a second thread with
+    /// Phase A: both halves' gradients and steps, half 1 on the second thread with
     /// `threads: 2` (the same numbers either way).
     fn act(&mut self) {
-        let (cfg, learner) = (self.cfg, &self.learner);
-        match self.lanes.as_mut_slice() {
-            [a, b] if cfg.threads >= 2 => std::thread::scope(|s| {
-                s.spawn(|| phase_a(cfg, learner, b, 1));
-                phase_a(cfg, learner, a, 0);
-            }),
-            lanes => {
-                for (i, lane) in lanes.iter_mut().enumerate() {
-                    phase_a(cfg, learner, lane, i);
+        let cfg = self.cfg;
+        let [h0, h1] = &mut self.halves;
+        match (&self.worker, self.placeholder.take()) {
+            (Some(w), Some(stand_in)) if w.thread.is_some() => {
+                let sent = std::mem::replace(h1, stand_in);
+                let to = w.to.as_ref().map(|to| to.send((sent, self.shared.clone())));
+                phase_a(cfg, &self.shared, h0);
+                match (to, recv_spinning(&w.from)) {
+                    (Some(Ok(())), Ok(back)) => {
+                        self.placeholder = Some(std::mem::replace(h1, back));
+                    }
+                    // The worker is gone (it panicked): nothing sensible is left to do.
+                    _ => panic!("the DQN's second thread stopped"),
                 }
+            }
+            (_, stand_in) => {
+                self.placeholder = stand_in;
+                phase_a(cfg, &self.shared, h0);
+                phase_a(cfg, &self.shared, h1);
             }
         }
     }
@@ -293,58 +501,163 @@ impl Algorithm for Dqn<'_> {
     /// Phase B.
     fn update(&mut self, session: &mut Session<'_, Mlp>) {
         let cfg = self.cfg;
-        let l = &mut self.learner;
-        if self.lanes.len() == LANES && self.lanes.iter().all(|x| x.has_grad) {
-            l.gsum.copy_from(&self.lanes[0].grads);
-            l.gsum.add_assign(&self.lanes[1].grads);
-            l.adam.step(&mut l.online, &l.gsum);
-            l.updates += 1;
-            self.loss_ema =
-                0.999 * self.loss_ema + 0.001 * (self.lanes[0].loss + self.lanes[1].loss);
-            if l.updates.is_multiple_of(cfg.target_update.max(1)) {
-                l.target.copy_from(&l.online);
+        if self.halves.iter().all(|h| h.has_grad) {
+            self.gsum.copy_from(&self.halves[0].grads);
+            self.gsum.add_assign(&self.halves[1].grads);
+            let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the networks");
+            if cfg.lr_final != 1.0 {
+                self.adam.lr = cfg.learning_rate_at(session.episodes_done());
             }
+            self.adam.step(&mut shared.online, &self.gsum);
+            self.updates += 1;
+            if self.updates.is_multiple_of(cfg.target_update.max(1)) {
+                shared.target.copy_from(&shared.online);
+            }
+            if cfg.average > 0.0 {
+                self.averaged.lerp_towards(&shared.online, cfg.average);
+            }
+            let loss = self.halves[0].loss + self.halves[1].loss;
+            self.loss_ema = 0.999 * self.loss_ema + 0.001 * loss;
         }
-        for i in 0..self.lanes.len() {
-            let l = &mut self.learner;
-            let lane = &mut self.lanes[i];
-            if let Some(t) = lane.pending.take() {
-                l.replay.push(t);
-                session.count_steps(1);
+        let per_half = cfg.envs_per_half();
+        for lane in 0..per_half * HALVES {
+            let (h, k) = (lane / per_half, lane % per_half);
+            let Some(slot) = self.halves[h].slots.get_mut(k) else {
+                continue;
+            };
+            if !slot.stepped {
+                continue;
             }
-            if let Some(outcome) = lane.finished.take() {
-                let extra = format!("  loss {:.4}  updates {}", self.loss_ema, l.updates);
+            slot.stepped = false;
+            session.count_steps(1);
+            let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the replay");
+            for t in slot.out.drain(..) {
+                shared.replay.push(t);
+            }
+            if let Some(outcome) = slot.finished {
+                let extra = format!("  loss {:.4}  updates {}", self.loss_ema, self.updates);
                 let finished = Finished {
-                    label: &lane.label,
+                    label: &slot.label,
                     outcome,
-                    steps: lane.ep_steps,
-                    episode_return: lane.ep_return,
-                    epsilon: lane.epsilon,
+                    steps: slot.ep_steps,
+                    episode_return: slot.ep_return,
+                    epsilon: slot.epsilon,
                 };
-                session.finish(finished, l.updates, &l.online, &extra);
+                let policy = if cfg.average > 0.0 {
+                    &self.averaged
+                } else {
+                    &self.shared.online
+                };
+                session.finish(finished, self.updates, policy, &extra);
                 if let Some((spec, eps)) = session.next_episode() {
-                    self.begin(i, spec, eps);
+                    self.begin(lane, spec, eps);
                 }
             }
         }
-        let l = &mut self.learner;
         self.round += 1;
-        l.has_batch = false;
-        if l.replay.len() >= cfg.train_start.max(1)
-            && self.round.is_multiple_of(cfg.update_every.max(1))
-        {
+        let round_due = self.round.is_multiple_of(cfg.update_every.max(1));
+        let train_start = cfg.train_start.max(1);
+        let batch_rng = &mut self.batch_rng;
+        let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the batch");
+        shared.has_batch = false;
+        if shared.replay.len() >= train_start && round_due {
             for k in 0..BATCH {
-                l.batch[k] = below(&mut self.batch_rng, l.replay.len());
+                shared.batch[k] = below(batch_rng, shared.replay.len());
             }
-            l.has_batch = true;
+            shared.has_batch = true;
         }
     }
 
     fn policy(&self) -> &Mlp {
-        &self.learner.online
+        if self.cfg.average > 0.0 {
+            &self.averaged
+        } else {
+            &self.shared.online
+        }
     }
 
     fn updates(&self) -> u64 {
-        self.learner.updates
+        self.updates
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(n: usize) -> DqnConfig {
+        DqnConfig {
+            gamma: 0.5,
+            n_step: n,
+            ..DqnConfig::default()
+        }
+    }
+
+    fn obs(v: f32) -> [f32; OBS_LEN] {
+        [v; OBS_LEN]
+    }
+
+    #[test]
+    fn n_step_returns_discount_the_next_n_rewards() {
+        let c = cfg(3);
+        let mut ns = NStep::new(3);
+        let mut out = Vec::new();
+        // Steps 0 and 1 complete nothing; step 2 completes step 0's 3-step return.
+        ns.push(&c, (obs(0.0), 0, 1.0), &obs(1.0), false, &mut out);
+        ns.push(&c, (obs(1.0), 1, 2.0), &obs(2.0), false, &mut out);
+        assert!(out.is_empty());
+        ns.push(&c, (obs(2.0), 2, 4.0), &obs(3.0), false, &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].obs, obs(0.0));
+        assert_eq!(out[0].next_obs, obs(3.0));
+        assert_eq!(out[0].reward, 1.0 + 0.5 * 2.0 + 0.25 * 4.0);
+        assert_eq!(out[0].discount, 0.125);
+        assert_eq!(out[0].action, 0);
+        // The episode ends: the two pending steps get shorter returns, no bootstrap.
+        out.clear();
+        ns.push(&c, (obs(3.0), 3, 8.0), &obs(4.0), true, &mut out);
+        let got: Vec<(f32, f32, f32, u8)> = out
+            .iter()
+            .map(|t| (t.obs[0], t.reward, t.discount, t.action))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (1.0, 2.0 + 0.5 * 4.0 + 0.25 * 8.0, 0.0, 1),
+                (2.0, 4.0 + 0.5 * 8.0, 0.0, 2),
+                (3.0, 8.0, 0.0, 3),
+            ]
+        );
+        assert!(ns.steps.is_empty());
+    }
+
+    #[test]
+    fn the_learning_rate_falls_linearly_to_its_final_fraction() {
+        let mut c = cfg(1);
+        c.schedule.episodes = 1000;
+        c.learning_rate = 1e-3;
+        c.lr_final = 0.1;
+        assert_eq!(c.learning_rate_at(0), 1e-3);
+        assert!((c.learning_rate_at(500) - 0.55e-3).abs() < 1e-9);
+        assert!((c.learning_rate_at(1000) - 1e-4).abs() < 1e-9);
+        assert!(
+            (c.learning_rate_at(5000) - 1e-4).abs() < 1e-9,
+            "clamped past the end"
+        );
+        c.lr_final = 1.0;
+        assert_eq!(c.learning_rate_at(700), 1e-3);
+    }
+
+    #[test]
+    fn one_step_is_the_papers_target() {
+        let c = cfg(1);
+        let mut ns = NStep::new(1);
+        let mut out = Vec::new();
+        ns.push(&c, (obs(0.0), 4, 3.0), &obs(1.0), false, &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!((out[0].reward, out[0].discount), (3.0, 0.5));
+        out.clear();
+        ns.push(&c, (obs(1.0), 4, -2.0), &obs(2.0), true, &mut out);
+        assert_eq!((out[0].reward, out[0].discount), (-2.0, 0.0));
     }
 }

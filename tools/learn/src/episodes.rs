@@ -165,6 +165,39 @@ impl Mix {
             .any(|(s, _)| matches!(s, Source::Generator))
     }
 
+    /// Prepares every world of the pool now, on `threads` threads (1 or 2), instead of
+    /// one at a time as episodes first draw them: a world's shortest path and distance
+    /// field take milliseconds, and drawn episodes are the learner's serial part. The
+    /// worlds are the same either way. Does nothing without the generator.
+    pub fn prepare_pool(&mut self, threads: usize) {
+        if !self.has_generator() {
+            return;
+        }
+        let todo: Vec<u64> = (0..self.pool as u64)
+            .map(|k| TRAIN_WORLD_BASE + k)
+            .filter(|seed| !self.worlds.contains_key(seed))
+            .collect();
+        let prepare = |seeds: &[u64]| -> Vec<(u64, Arc<Prepared>)> {
+            seeds
+                .iter()
+                .map(|&seed| {
+                    let world = sim::random_world::generate(seed);
+                    (seed, Arc::new(Prepared::new(world)))
+                })
+                .collect()
+        };
+        let split = if threads >= 2 { todo.len() / 2 } else { 0 };
+        let (theirs, mine) = todo.split_at(split);
+        let prepared = std::thread::scope(|s| {
+            let other = s.spawn(|| prepare(theirs));
+            let mut all = prepare(mine);
+            // A panicked thread's worlds are prepared later, when drawn.
+            all.extend(other.join().unwrap_or_default());
+            all
+        });
+        self.worlds.extend(prepared);
+    }
+
     /// Generated training world `k` of the pool (`k < pool`), cached.
     pub fn world(&mut self, k: u64) -> Arc<Prepared> {
         let seed = TRAIN_WORLD_BASE + k;

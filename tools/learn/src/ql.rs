@@ -42,6 +42,7 @@ impl Default for QlConfig {
                 eps_decay: 0.999,
                 eps_min: 0.05,
                 validate_every: 500,
+                validate_from: 0,
             },
             alpha: 0.1,
             gamma: 0.99,
@@ -117,7 +118,10 @@ impl<'c> Ql<'c> {
 impl Algorithm for Ql<'_> {
     type Policy = QTable;
     const NAME: &'static str = "ql";
-    const LANES: usize = 1;
+
+    fn lanes(&self) -> usize {
+        1
+    }
 
     fn begin(&mut self, _lane: usize, spec: EpisodeSpec, epsilon: f32) {
         let mut env = Env::new(spec.scenario);

@@ -14,15 +14,17 @@
 
 use sim::observation::OBS_LEN;
 
-/// One step of experience: `(s, a, r, s', done)`, 232 bytes.
+/// One piece of experience, 236 bytes: from `obs`, `action` earned `reward` (the
+/// discounted sum of the next n rewards, for an n-step return) and led, n steps later, to
+/// `next_obs`, whose value counts with the factor `discount` (`gamma^n`; 0 when the
+/// episode ended in between: goal, collision or timeout, nothing to bootstrap from).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transition {
     pub obs: [f32; OBS_LEN],
     pub next_obs: [f32; OBS_LEN],
     pub reward: f32,
+    pub discount: f32,
     pub action: u8,
-    /// `s'` is terminal (goal, collision or timeout): no bootstrapping from it.
-    pub done: bool,
 }
 
 impl Default for Transition {
@@ -31,8 +33,8 @@ impl Default for Transition {
             obs: [0.0; OBS_LEN],
             next_obs: [0.0; OBS_LEN],
             reward: 0.0,
+            discount: 0.0,
             action: 0,
-            done: false,
         }
     }
 }
@@ -48,7 +50,7 @@ pub struct Replay {
 
 impl Replay {
     /// A ring of `capacity` transitions (at least 1), reserved now. The memory is touched
-    /// as it fills (10^6 transitions reserve 232 MB).
+    /// as it fills (10^6 transitions reserve 236 MB).
     pub fn new(capacity: usize) -> Self {
         let capacity = capacity.max(1);
         Self {
@@ -106,7 +108,7 @@ mod tests {
         Transition {
             reward: k as f32,
             action: (k % 5) as u8,
-            done: k.is_multiple_of(7),
+            discount: if k.is_multiple_of(7) { 0.0 } else { 0.97 },
             obs: [k as f32; OBS_LEN],
             next_obs: [k as f32 + 0.5; OBS_LEN],
         }
@@ -128,7 +130,7 @@ mod tests {
             let want = if i < 50 { 200 + i } else { 100 + i };
             assert_eq!(*r.get(i as usize), t(want));
         }
-        assert_eq!(std::mem::size_of::<Transition>(), 232);
+        assert_eq!(std::mem::size_of::<Transition>(), 236);
     }
 
     #[test]

@@ -489,6 +489,27 @@ pub struct Score {
 }
 
 impl Score {
+    /// The score of (reached the goal, path ratio) episodes.
+    pub fn of(episodes: impl Iterator<Item = (bool, f32)>) -> Self {
+        let (mut n, mut ok, mut ratio_sum) = (0usize, 0usize, 0.0f32);
+        for (goal, ratio) in episodes {
+            n += 1;
+            if goal {
+                ok += 1;
+                ratio_sum += ratio;
+            }
+        }
+        Score {
+            success_rate: ok as f32 / n.max(1) as f32,
+            path_ratio: if ok == 0 {
+                f32::NAN
+            } else {
+                ratio_sum / ok as f32
+            },
+            episodes: n,
+        }
+    }
+
     /// Higher is better: success, less a penalty for detours.
     pub fn value(&self) -> f32 {
         let detour = if self.path_ratio.is_finite() {
@@ -519,32 +540,36 @@ impl Serialize for Score {
 }
 
 impl Validation {
-    /// The trainers' periodic check: after every `every` episodes (0: never) validates
-    /// `policy` (wrapped by `as_policy`), reports the score on `progress`, and keeps it in
-    /// `best` if it scores at least as well as the best so far (a later tie wins).
+    /// The trainers' periodic check: when `due`, validates `policy` (wrapped by
+    /// `as_policy`) after `episodes` episodes, reports the score on `progress`, and keeps
+    /// it in `best` if it scores at least as well as the best so far (a later tie wins).
     pub fn keep_best<P: Clone>(
         &self,
-        every: u64,
+        due: bool,
         episodes: u64,
         policy: &P,
         as_policy: impl FnOnce(P) -> Policy,
         progress: &Progress,
-        best: &mut Option<(u64, Score, P)>,
-    ) -> Option<Score> {
-        if every == 0 || !episodes.is_multiple_of(every) || self.is_empty() {
+        best: &mut Option<(u64, Validated, P)>,
+    ) -> Option<Validated> {
+        if !due || self.is_empty() {
             return None;
         }
-        let score = self.run(&as_policy(policy.clone()));
+        let validated = self.run(&as_policy(policy.clone()));
+        let score = validated.score;
         progress.println(&format!(
             "validation after {episodes} episodes: success {:.1}%, path ratio {:.3} (score {:.3})",
             100.0 * score.success_rate,
             score.path_ratio,
             score.value()
         ));
-        if best.as_ref().is_none_or(|b| score.value() >= b.1.value()) {
-            *best = Some((episodes, score, policy.clone()));
+        if best
+            .as_ref()
+            .is_none_or(|b| score.value() >= b.1.score.value())
+        {
+            *best = Some((episodes, validated.clone(), policy.clone()));
         }
-        Some(score)
+        Some(validated)
     }
 
     /// `seeds_per_scenario` seeds (training range, never evaluation seeds) on each of
@@ -579,51 +604,111 @@ impl Validation {
         self.sets.is_empty()
     }
 
-    /// Runs every (scenario, seed) greedily, on two threads.
-    pub fn run(&self, policy: &Policy) -> Score {
+    /// Runs every (scenario, seed) greedily, on two threads: the score over all of
+    /// them, and scenario by scenario.
+    ///
+    /// The two threads take the next job from one queue, the scenarios with the longest
+    /// shortest paths first (their episodes are the longest), so that neither waits for
+    /// the other at the end; the results go back in (scenario, seed) order, so the score
+    /// does not depend on which thread ran what.
+    pub fn run(&self, policy: &Policy) -> Validated {
         let jobs: Vec<(usize, u64)> = self
             .sets
             .iter()
             .enumerate()
             .flat_map(|(i, set)| set.2.iter().map(move |&s| (i, s)))
             .collect();
-        let run_part = |part: &[(usize, u64)]| -> Vec<(bool, f32)> {
+        let mut queue: Vec<usize> = (0..jobs.len()).collect();
+        queue.sort_by(|&a, &b| self.sets[jobs[b].0].1.total_cmp(&self.sets[jobs[a].0].1));
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let run_queue = || -> Vec<(usize, bool, f32)> {
             let mut stacks: Vec<Option<InProcessStack>> =
                 (0..self.sets.len()).map(|_| None).collect();
-            part.iter()
-                .map(|&(i, seed)| {
-                    let stack = stacks[i].get_or_insert_with(|| {
-                        InProcessStack::new(
-                            self.sets[i].0.clone(),
-                            policy.clone(),
-                            StackOptions::default(),
-                        )
-                        .expect("a validated scenario builds a stack")
-                    });
-                    let run = stack.run_episode(seed, 0);
-                    let ok = run.summary.outcome.as_str() == "goal";
-                    (ok, run.summary.path_length_m as f32 / self.sets[i].1)
-                })
-                .collect()
+            let mut done = Vec::new();
+            loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&j) = queue.get(k) else {
+                    return done;
+                };
+                let (i, seed) = jobs[j];
+                let stack = stacks[i].get_or_insert_with(|| {
+                    InProcessStack::new(
+                        self.sets[i].0.clone(),
+                        policy.clone(),
+                        StackOptions::default(),
+                    )
+                    .expect("a validated scenario builds a stack")
+                });
+                let run = stack.run_episode(seed, 0);
+                let ok = run.summary.outcome.as_str() == "goal";
+                done.push((j, ok, run.summary.path_length_m as f32 / self.sets[i].1));
+            }
         };
-        let (a, b) = jobs.split_at(jobs.len() / 2);
-        let results: Vec<(bool, f32)> = std::thread::scope(|s| {
-            let h = s.spawn(|| run_part(b));
-            let mut r = run_part(a);
-            r.extend(h.join().unwrap_or_default());
+        let mut by_job: Vec<(usize, bool, f32)> = std::thread::scope(|s| {
+            let other = s.spawn(run_queue);
+            let mut r = run_queue();
+            r.extend(other.join().unwrap_or_default());
             r
         });
-        let n = results.len().max(1);
-        let ok: Vec<f32> = results.iter().filter(|r| r.0).map(|r| r.1).collect();
-        Score {
-            success_rate: ok.len() as f32 / n as f32,
-            path_ratio: if ok.is_empty() {
-                f32::NAN
-            } else {
-                ok.iter().sum::<f32>() / ok.len() as f32
-            },
-            episodes: results.len(),
+        by_job.sort_by_key(|r| r.0);
+        // (set, reached the goal, path ratio), in job order.
+        let results: Vec<(usize, bool, f32)> = by_job
+            .iter()
+            .map(|&(j, ok, ratio)| (jobs[j].0, ok, ratio))
+            .collect();
+        let sets = self
+            .sets
+            .iter()
+            .enumerate()
+            .map(|(i, set)| SetScore {
+                scenario: set.0.name.clone(),
+                score: Score::of(results.iter().filter(|r| r.0 == i).map(|r| (r.1, r.2))),
+            })
+            .collect();
+        Validated {
+            score: Score::of(results.iter().map(|r| (r.1, r.2))),
+            sets,
         }
+    }
+}
+
+/// A validation: the score over all its episodes, and per scenario.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Validated {
+    pub score: Score,
+    pub sets: Vec<SetScore>,
+}
+
+/// One validation scenario's score.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetScore {
+    pub scenario: String,
+    pub score: Score,
+}
+
+impl Validated {
+    /// A Markdown table: one row per scenario (several pool worlds of a name are one
+    /// row each), then all of them.
+    pub fn table(&self) -> String {
+        let mut t =
+            String::from("| scenario | episodes | success | path ratio |\n|---|---|---|---|\n");
+        let row = |t: &mut String, name: &str, s: &Score| {
+            let ratio = if s.path_ratio.is_finite() {
+                format!("{:.3}", s.path_ratio)
+            } else {
+                "-".into()
+            };
+            let rate = 100.0 * s.success_rate;
+            t.push_str(&format!(
+                "| {name} | {} | {rate:.1} % | {ratio} |\n",
+                s.episodes
+            ));
+        };
+        for set in &self.sets {
+            row(&mut t, &set.scenario, &set.score);
+        }
+        row(&mut t, "all", &self.score);
+        t
     }
 }
 
@@ -644,6 +729,35 @@ pub fn save_policy(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scores_combine_and_tabulate() {
+        let a = Score::of([(true, 1.1), (false, 9.0), (true, 1.3), (true, 1.2)].into_iter());
+        assert_eq!((a.episodes, a.success_rate), (4, 0.75));
+        assert!((a.path_ratio - 1.2).abs() < 1e-6);
+        let none = Score::of([(false, 1.0)].into_iter());
+        assert!(none.path_ratio.is_nan() && none.success_rate == 0.0);
+        assert_eq!(Score::of(std::iter::empty()).episodes, 0);
+        let v = Validated {
+            score: a,
+            sets: vec![
+                SetScore {
+                    scenario: "paper-case1".into(),
+                    score: a,
+                },
+                SetScore {
+                    scenario: "hallway".into(),
+                    score: none,
+                },
+            ],
+        };
+        let table = v.table();
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(lines.len(), 5, "{table}");
+        assert_eq!(lines[2], "| paper-case1 | 4 | 75.0 % | 1.200 |");
+        assert_eq!(lines[3], "| hallway | 1 | 0.0 % | - |");
+        assert!(lines[4].starts_with("| all | 4 |"));
+    }
 
     fn rows() -> Vec<CurveRow> {
         let mut stats = Stats::default();

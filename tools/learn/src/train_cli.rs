@@ -13,7 +13,10 @@ use std::path::PathBuf;
 use clap::{Parser, ValueEnum};
 use floe_policy::train::Loss;
 
+use crate::dqn::DqnConfig;
+use crate::ql::QlConfig;
 use crate::shaping::Shaping;
+use crate::trainer::LoopConfig;
 use crate::training::TrainError;
 
 // The value enums carry no doc comments: clap would show them in `--help`.
@@ -48,16 +51,16 @@ pub enum LossArg {
     version,
     about = "Train a DQN (the paper's Algorithm 2) or a Q table (Algorithm 1) in-process, with progress, a learning curve and checkpoints",
     after_help = "Ctrl-C stops training and saves what it has.\n\
-                  Reproduce the shipped policies:\n  floe train --algo dqn --out policies/dqn.floepol\n  floe train --algo ql --out policies/ql.floepol"
+                  Reproduce the shipped policies:\n  floe train --algo dqn --out policies/dqn.floepol\n  floe train --algo ql --validation-seeds 8 --validation-world-seeds 8 --out policies/ql.floepol"
 )]
 pub struct Args {
     /// dqn or ql.
     #[arg(long)]
     pub algo: Algo,
-    /// Comma-separated mix: built-in names, random:SEED, files, `random` (the generator); `name*W` weights an entry.
-    #[arg(long, default_value = "paper-case1,paper-case2,random")]
-    pub scenario: Vec<String>,
-    /// Episodes to train (default: dqn 3000, ql 20000).
+    /// Comma-separated mix: built-in names, random:SEED, files, `random` (the generator); `name*W` weights an entry (default: dqn paper-case1*3,paper-case2*3,club-room,hallway,hallway-payload,random*2; ql paper-case1,paper-case2,random).
+    #[arg(long, value_delimiter = ',')]
+    pub scenario: Option<Vec<String>>,
+    /// Episodes to train (default: dqn 6000, ql 20000).
     #[arg(long)]
     pub episodes: Option<u64>,
     /// Training seed: the same seed gives the same policy.
@@ -84,6 +87,9 @@ pub struct Args {
     /// Validate greedily through the in-process stack every this many episodes and ship the best (0: ship the last).
     #[arg(long)]
     pub validate_every: Option<u64>,
+    /// No validation before this many episodes; the last episode is always validated (default: dqn 4000, ql 0).
+    #[arg(long)]
+    pub validate_from: Option<u64>,
     /// Seeds per fixed training scenario in each validation.
     #[arg(long, default_value_t = 10)]
     pub validation_seeds: usize,
@@ -102,7 +108,7 @@ pub struct Args {
     /// Discount factor.
     #[arg(long, default_value_t = 0.99)]
     pub gamma: f32,
-    /// Epsilon decay per episode (default: dqn 0.99, ql 0.999).
+    /// Epsilon decay per episode (default: dqn 0.998, ql 0.999).
     #[arg(long)]
     pub eps_decay: Option<f32>,
     /// Epsilon floor.
@@ -111,6 +117,12 @@ pub struct Args {
     /// DQN: Adam's learning rate.
     #[arg(long, default_value_t = 2.5e-4)]
     pub lr: f32,
+    /// DQN: the learning rate falls linearly to this fraction of --lr by the last episode (1: constant).
+    #[arg(long, default_value_t = DqnConfig::default().lr_final)]
+    pub lr_final: f32,
+    /// DQN: validate and ship a moving average of the network's weights, moved by this fraction per update (0: the network itself).
+    #[arg(long, default_value_t = 0.0)]
+    pub average: f32,
     /// DQN: replay capacity (transitions).
     #[arg(long, default_value_t = 1_000_000)]
     pub replay: usize,
@@ -129,6 +141,12 @@ pub struct Args {
     /// DQN: rewards are scaled by this for learning.
     #[arg(long, default_value_t = 0.1)]
     pub reward_scale: f32,
+    /// DQN: environments stepping together (an even number, 2 to 64); one update of 64 per round of their steps.
+    #[arg(long, default_value_t = DqnConfig::default().envs)]
+    pub envs: usize,
+    /// DQN: steps of each return (1: the paper's one-step target).
+    #[arg(long, default_value_t = DqnConfig::default().n_step)]
+    pub n_step: usize,
     /// DQN: threads (1 or 2; same result).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
@@ -151,12 +169,20 @@ impl Args {
         check("on-path", self.on_path, 0.0, 1.0)?;
         check("lr", self.lr, 1e-9, 1.0)?;
         check("alpha", self.alpha, 1e-6, 1.0)?;
+        check("lr-final", self.lr_final, 0.0, 1.0)?;
+        check("average", self.average, 0.0, 1.0)?;
         check("reward-scale", self.reward_scale, 1e-6, 1e6)?;
         if let Some(d) = self.eps_decay {
             check("eps-decay", d, 0.0, 1.0)?;
         }
         if !(1..=2).contains(&self.threads) {
             return Err(TrainError::Threads(self.threads));
+        }
+        if !(2..=crate::dqn::MAX_ENVS).contains(&self.envs) || !self.envs.is_multiple_of(2) {
+            return Err(TrainError::Envs(self.envs));
+        }
+        if !(1..=crate::dqn::MAX_N_STEP).contains(&self.n_step) {
+            return Err(TrainError::NStep(self.n_step));
         }
         Ok(())
     }
@@ -176,16 +202,80 @@ impl Args {
             .unwrap_or_else(|| PathBuf::from(format!("{}.floepol", self.algo_name())))
     }
 
-    /// `--episodes`, by default 3000 for the DQN and 20000 for the Q table; at least 1.
+    /// The defaults that depend on `--algo`.
+    pub fn defaults(&self) -> AlgoDefaults {
+        match self.algo {
+            Algo::Dqn => AlgoDefaults::of(DQN_MIX, &DqnConfig::default().schedule),
+            Algo::Ql => AlgoDefaults::of(
+                "paper-case1,paper-case2,random",
+                &QlConfig::default().schedule,
+            ),
+        }
+    }
+
+    /// `--episodes` or the algorithm's default; at least 1.
     pub fn episodes(&self) -> Result<u64, TrainError> {
-        let episodes = self.episodes.unwrap_or(match self.algo {
-            Algo::Dqn => 3000,
-            Algo::Ql => 20_000,
-        });
+        let episodes = self.episodes.unwrap_or(self.defaults().episodes);
         if episodes == 0 {
             return Err(TrainError::NoEpisodes);
         }
         Ok(episodes)
+    }
+
+    /// `--scenario` or the algorithm's default mix, one entry per item.
+    pub fn scenarios(&self) -> Vec<String> {
+        match &self.scenario {
+            Some(list) => list.clone(),
+            None => self
+                .defaults()
+                .scenario
+                .split(',')
+                .map(str::to_string)
+                .collect(),
+        }
+    }
+
+    /// `--eps-decay` or the algorithm's default.
+    pub fn eps_decay(&self) -> f32 {
+        self.eps_decay.unwrap_or(self.defaults().eps_decay)
+    }
+
+    /// `--validate-every` or the algorithm's default.
+    pub fn validate_every(&self) -> u64 {
+        self.validate_every
+            .unwrap_or(self.defaults().validate_every)
+    }
+
+    /// `--validate-from` or the algorithm's default.
+    pub fn validate_from(&self) -> u64 {
+        self.validate_from.unwrap_or(self.defaults().validate_from)
+    }
+}
+
+/// The DQN's default training mix: the paper's two cases weighted three times, the other
+/// built-in scenarios once, and the random-world generator twice.
+pub const DQN_MIX: &str = "paper-case1*3,paper-case2*3,club-room,hallway,hallway-payload,random*2";
+
+/// What `floe train` uses where a flag is not given, per algorithm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlgoDefaults {
+    pub scenario: &'static str,
+    pub episodes: u64,
+    pub eps_decay: f32,
+    pub validate_every: u64,
+    pub validate_from: u64,
+}
+
+impl AlgoDefaults {
+    /// A mix and the loop settings of an algorithm's default configuration.
+    fn of(scenario: &'static str, schedule: &LoopConfig) -> Self {
+        Self {
+            scenario,
+            episodes: schedule.episodes,
+            eps_decay: schedule.eps_decay,
+            validate_every: schedule.validate_every,
+            validate_from: schedule.validate_from,
+        }
     }
 }
 
@@ -267,10 +357,28 @@ mod tests {
 
     #[test]
     fn defaults_depend_on_the_algorithm() {
-        assert_eq!(parse(&[]).episodes().unwrap(), 3000);
+        let help = Args::command().render_long_help().to_string();
+        assert!(help.contains(DQN_MIX), "the help names the DQN's mix");
+        let dqn = parse(&[]);
+        assert_eq!(dqn.episodes().unwrap(), 6000);
+        assert_eq!(dqn.scenarios().len(), 6);
+        assert_eq!(dqn.scenarios()[0], "paper-case1*3");
+        assert_eq!(
+            (dqn.eps_decay(), dqn.validate_every(), dqn.validate_from()),
+            (0.998, 500, 4000)
+        );
+        assert_eq!((dqn.envs, dqn.n_step, dqn.lr_final), (16, 3, 0.1));
         assert_eq!(parse(&[]).out_path(), PathBuf::from("dqn.floepol"));
         let ql = Args::parse_from(["floe-train", "--algo", "ql"]);
         assert_eq!((ql.episodes().unwrap(), ql.algo_name()), (20_000, "ql"));
+        assert_eq!(ql.scenarios(), ["paper-case1", "paper-case2", "random"]);
+        assert_eq!(
+            (ql.eps_decay(), ql.validate_every(), ql.validate_from()),
+            (0.999, 500, 0)
+        );
+        let mine = parse(&["--scenario", "hallway,random*2", "--validate-from", "7"]);
+        assert_eq!(mine.scenarios(), ["hallway", "random*2"]);
+        assert_eq!(mine.validate_from(), 7);
         assert!(matches!(
             parse(&["--episodes", "0"]).episodes(),
             Err(TrainError::NoEpisodes)

@@ -44,7 +44,7 @@ use sim::episode::Outcome;
 
 use crate::episodes::{EpisodeSpec, Mix};
 use crate::epsilon;
-use crate::run::{Progress, Score, Stats, Validation};
+use crate::run::{Progress, Stats, Validated, Validation};
 
 /// The settings of the loop itself (each algorithm has its own for the learning rule).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,9 +59,20 @@ pub struct LoopConfig {
     pub eps_min: f32,
     /// Validate (and keep the best policy) every this many episodes; 0: never.
     pub validate_every: u64,
+    /// No validation before this many episodes (0: from the start); with validation on,
+    /// the last episode is always validated too.
+    pub validate_from: u64,
 }
 
 impl LoopConfig {
+    /// Whether the policy after `done` episodes is validated.
+    pub fn validation_due(&self, done: u64) -> bool {
+        let every = self.validate_every;
+        every > 0
+            && done >= self.validate_from
+            && (done.is_multiple_of(every) || done == self.episodes)
+    }
+
     /// A policy file's hyper-parameters: the algorithm's own (a JSON object) and the loop's.
     pub fn hyperparameters(&self, algorithm: Value) -> Map<String, Value> {
         let mut all = match algorithm {
@@ -72,6 +83,7 @@ impl LoopConfig {
         all.insert("epsilon_decay_per_episode".into(), json!(self.eps_decay));
         all.insert("epsilon_min".into(), json!(self.eps_min));
         all.insert("validate_every".into(), json!(self.validate_every));
+        all.insert("validate_from".into(), json!(self.validate_from));
         all
     }
 }
@@ -96,9 +108,9 @@ pub trait Algorithm {
     /// Its name on the progress bar (`dqn`, `ql`).
     const NAME: &'static str;
     /// Episodes it runs at once.
-    const LANES: usize;
+    fn lanes(&self) -> usize;
 
-    /// Starts `spec` in `lane` (`lane < LANES`) with exploration rate `epsilon`.
+    /// Starts `spec` in `lane` (`lane < lanes()`) with exploration rate `epsilon`.
     fn begin(&mut self, lane: usize, spec: EpisodeSpec, epsilon: f32);
     /// Acts once in every running lane and observes the step.
     fn act(&mut self);
@@ -153,7 +165,8 @@ pub struct Session<'a, P> {
     next_episode: u64,
     stats: Stats,
     progress: Progress,
-    best: Option<(u64, Score, P)>,
+    best: Option<(u64, Validated, P)>,
+    last_validation: Option<(u64, Validated)>,
 }
 
 impl<P: Learned> Session<'_, P> {
@@ -168,6 +181,11 @@ impl<P: Learned> Session<'_, P> {
         self.next_episode += 1;
         let c = self.cfg;
         Some((spec, epsilon(c.eps_start, c.eps_decay, c.eps_min, done)))
+    }
+
+    /// Episodes finished so far.
+    pub fn episodes_done(&self) -> u64 {
+        self.stats.episodes()
     }
 
     /// `n` more environment steps entered learning.
@@ -192,7 +210,7 @@ impl<P: Learned> Session<'_, P> {
         self.progress.show(row, self.cfg.episodes, extra, false);
         let n = self.stats.episodes();
         let validated = self.validation.keep_best(
-            self.cfg.validate_every,
+            self.cfg.validation_due(n),
             n,
             policy,
             P::into_policy,
@@ -200,7 +218,10 @@ impl<P: Learned> Session<'_, P> {
             &mut self.best,
         );
         if let Some(row) = self.stats.rows.last_mut() {
-            row.validation = validated;
+            row.validation = validated.as_ref().map(|v| v.score);
+        }
+        if let Some(v) = validated {
+            self.last_validation = Some((n, v));
         }
         (self.checkpoint)(n, self.stats.env_steps, policy);
     }
@@ -215,8 +236,10 @@ pub struct Trained<P> {
     pub last: P,
     pub stats: Stats,
     pub updates: u64,
-    /// The episode count and score of the chosen policy's validation.
-    pub best: Option<(u64, Score)>,
+    /// The episode count and validation of the chosen policy.
+    pub best: Option<(u64, Validated)>,
+    /// The episode count and result of the last validation.
+    pub last_validation: Option<(u64, Validated)>,
     pub interrupted: bool,
     pub wall_s: f64,
 }
@@ -241,10 +264,11 @@ pub fn train<A: Algorithm>(
         stats: Stats::default(),
         progress: Progress::new(A::NAME, cfg.episodes, quiet),
         best: None,
+        last_validation: None,
     };
     let mut interrupted = false;
     if cfg.episodes > 0 {
-        for lane in 0..A::LANES {
+        for lane in 0..algorithm.lanes() {
             if let Some((spec, eps)) = session.next_episode() {
                 algorithm.begin(lane, spec, eps);
             }
@@ -277,6 +301,7 @@ pub fn train<A: Algorithm>(
         stats: session.stats,
         updates: algorithm.updates(),
         best,
+        last_validation: session.last_validation,
         interrupted,
         wall_s,
     }
@@ -325,6 +350,23 @@ mod tests {
         assert_eq!(sum.to_bits(), 0xc34c_776f);
         assert_eq!(t.stats.env_steps, steps.iter().sum::<u64>());
         assert_eq!(t.updates, t.stats.env_steps);
+    }
+
+    #[test]
+    fn validation_is_due_every_n_from_the_start_episode_and_at_the_end() {
+        let cfg = LoopConfig {
+            episodes: 2300,
+            validate_every: 500,
+            validate_from: 1000,
+            ..QlConfig::default().schedule
+        };
+        let due: Vec<u64> = (1..=2300).filter(|&n| cfg.validation_due(n)).collect();
+        assert_eq!(due, vec![1000, 1500, 2000, 2300]);
+        let off = LoopConfig {
+            validate_every: 0,
+            ..cfg
+        };
+        assert!(!(1..=2300).any(|n| off.validation_due(n)));
     }
 
     #[test]

@@ -45,6 +45,12 @@ pub enum TrainError {
     /// `--threads` neither 1 nor 2.
     #[error("--threads must be 1 or 2, got {0}")]
     Threads(usize),
+    /// `--envs` odd or out of range.
+    #[error("--envs must be an even number from 2 to {max}, got {0}", max = crate::dqn::MAX_ENVS)]
+    Envs(usize),
+    /// `--n-step` out of range.
+    #[error("--n-step must be from 1 to {max}, got {0}", max = crate::dqn::MAX_N_STEP)]
+    NStep(usize),
     /// `--episodes 0`.
     #[error("--episodes must be at least 1 (0 would write an untrained policy)")]
     NoEpisodes,
@@ -75,7 +81,7 @@ fn checkpoint(
         seed: args.seed,
         episodes: n,
         env_steps,
-        scenarios: args.scenario.clone(),
+        scenarios: args.scenarios(),
     };
     let mut m = Map::new();
     m.insert("checkpoint".into(), Value::Bool(true));
@@ -120,7 +126,20 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
         ..StartParams::default()
     };
     let mut mix =
-        Mix::parse(&args.scenario, args.world_pool, start).map_err(TrainError::Scenarios)?;
+        Mix::parse(&args.scenarios(), args.world_pool, start).map_err(TrainError::Scenarios)?;
+    let started = std::time::Instant::now();
+    // QL learns on one thread, but nothing else needs the second core while this runs.
+    mix.prepare_pool(match args.algo {
+        Algo::Dqn => args.threads,
+        Algo::Ql => 2,
+    });
+    if mix.has_generator() && !args.quiet {
+        eprintln!(
+            "prepared the {} pool worlds in {:.1} s",
+            args.world_pool,
+            started.elapsed().as_secs_f64()
+        );
+    }
     // Validation: the fixed scenarios of the mix, and a few of the generator's worlds.
     let mut val_scenarios: Vec<_> = mix
         .fixed()
@@ -140,9 +159,10 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
                 schedule: LoopConfig {
                     episodes,
                     seed: args.seed,
-                    eps_decay: args.eps_decay.unwrap_or(0.99),
+                    eps_decay: args.eps_decay(),
                     eps_min: args.eps_min,
-                    validate_every: args.validate_every.unwrap_or(100),
+                    validate_every: args.validate_every(),
+                    validate_from: args.validate_from(),
                     ..dqn::DqnConfig::default().schedule
                 },
                 gamma: args.gamma,
@@ -156,6 +176,10 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
                 threads: args.threads,
                 validation_seeds: args.validation_seeds,
                 shaping: args.shaping.into(),
+                envs: args.envs,
+                n_step: args.n_step,
+                lr_final: args.lr_final,
+                average: args.average,
                 ..dqn::DqnConfig::default()
             };
             let mut algo = dqn::Dqn::new(&cfg);
@@ -173,9 +197,10 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
                 schedule: LoopConfig {
                     episodes,
                     seed: args.seed,
-                    eps_decay: args.eps_decay.unwrap_or(0.999),
+                    eps_decay: args.eps_decay(),
                     eps_min: args.eps_min,
-                    validate_every: args.validate_every.unwrap_or(500),
+                    validate_every: args.validate_every(),
+                    validate_from: args.validate_from(),
                     ..ql::QlConfig::default().schedule
                 },
                 alpha: args.alpha,
@@ -194,6 +219,23 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
             run.train(&mut algo, &mut mix, &validation, stop)
         }
     }
+}
+
+/// What `floe train` prints at the end: the validation of the policy it wrote, scenario
+/// by scenario (`None` without one: validation off, or `--keep last` and the last
+/// episode not validated, after Ctrl-C).
+pub fn final_table<P>(t: &trainer::Trained<P>, keep: Keep) -> Option<String> {
+    let (n, v) = match keep {
+        Keep::Best => t.best.as_ref()?,
+        Keep::Last => t
+            .last_validation
+            .as_ref()
+            .filter(|(n, _)| *n == t.stats.episodes())?,
+    };
+    Some(format!(
+        "validation of the written policy (after episode {n}; training-range seeds, in-process stack with SLAM-lite and the shield):\n{}",
+        v.table()
+    ))
 }
 
 /// The policy file's `metrics` (and the `--json` summary's): what the run measured.
@@ -293,18 +335,20 @@ impl Run<'_> {
             env_steps_per_s: t.stats.env_steps as f64 / wall,
             updates_per_s: self.reports_updates.then_some(t.updates as f64 / wall),
             interrupted: t.interrupted,
-            selected_at_episode: t.best.map(|b| b.0),
+            selected_at_episode: t.best.as_ref().map(|b| b.0),
             env_steps_at_selection: t
                 .best
+                .as_ref()
                 .filter(|_| self.reports_updates)
                 .and_then(|b| at_selection(b.0))
                 .map(|r| r.env_steps),
             wall_s_at_selection: t
                 .best
+                .as_ref()
                 .filter(|_| self.reports_updates)
                 .and_then(|b| at_selection(b.0))
                 .map(|r| r.wall_s),
-            validation: t.best.map(|b| b.1),
+            validation: t.best.as_ref().map(|b| b.1.score),
             kept: args.keep.name(),
             final_success_rate_100: last.map(|r| r.success_rate_100),
             final_mean_return_100: last.map(|r| r.mean_return_100),
@@ -313,6 +357,7 @@ impl Run<'_> {
             Ok(Value::Object(m)) => m,
             _ => return Err(TrainError::Metrics),
         };
+        let table = final_table(&t, args.keep);
         let policy = match args.keep {
             Keep::Best => t.chosen,
             Keep::Last => t.last,
@@ -342,6 +387,9 @@ impl Run<'_> {
             curve_csv.display(),
             curve_png.display()
         );
+        if let Some(text) = &table {
+            eprint!("{text}");
+        }
         if args.json {
             let summary = Summary {
                 algo: A::NAME,

@@ -105,12 +105,17 @@ fn tiny_cfg(threads: usize) -> DqnConfig {
             seed: 3,
             eps_decay: 0.9,
             validate_every: 0,
+            validate_from: 0,
             ..DqnConfig::default().schedule
         },
         target_update: 200,
         learning_rate: 1e-3,
         replay_capacity: 20_000,
         threads,
+        // The paper's learner: two environments, one-step targets, a constant rate.
+        envs: 2,
+        n_step: 1,
+        lr_final: 1.0,
         ..DqnConfig::default()
     }
 }
@@ -155,6 +160,25 @@ fn tiny_dqn_run_is_deterministic_and_improves() {
     assert!(goals >= 2, "{goals} of 4 headings reach the goal");
 }
 
+/// Several environments, n-step returns, the falling learning rate and the weight
+/// average: still one result whatever the thread count.
+#[test]
+fn the_full_learner_is_the_same_on_one_thread_and_two() {
+    let mut cfg = tiny_cfg(1);
+    cfg.schedule.episodes = 8;
+    cfg.envs = 6;
+    cfg.n_step = 3;
+    cfg.lr_final = 0.2;
+    cfg.average = 0.01;
+    let one = train_dqn(&cfg);
+    let two = train_dqn(&DqnConfig { threads: 2, ..cfg });
+    assert_eq!(one.chosen.params(), two.chosen.params());
+    assert_eq!(one.last.params(), two.last.params());
+    assert_eq!(one.stats.env_steps, two.stats.env_steps);
+    // Six environments step per round and a round makes at most one update.
+    assert!(one.updates > 0 && one.updates < one.stats.env_steps);
+}
+
 #[test]
 fn tiny_ql_run_is_deterministic_and_improves() {
     let mut cfg = QlConfig::default();
@@ -162,6 +186,7 @@ fn tiny_ql_run_is_deterministic_and_improves() {
         episodes: 300,
         eps_decay: 0.98,
         validate_every: 0,
+        validate_from: 0,
         ..cfg.schedule
     };
     let a = train_ql(&cfg);
