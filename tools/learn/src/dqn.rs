@@ -167,13 +167,19 @@ struct Shared {
 
 /// The last `n` steps of an environment whose return is not complete yet.
 struct NStep {
+    /// Steps in a return, `1..=MAX_N_STEP`.
+    n: usize,
+    gamma: f32,
     /// (observation, action, learner's reward), oldest first; at most `n` long.
     steps: VecDeque<([f32; OBS_LEN], u8, f32)>,
 }
 
 impl NStep {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, gamma: f32) -> Self {
+        let n = n.clamp(1, MAX_N_STEP);
         Self {
+            n,
+            gamma,
             steps: VecDeque::with_capacity(n + 1),
         }
     }
@@ -182,20 +188,18 @@ impl NStep {
     /// completes, oldest first: one once `n` steps are pending, all of them at the end.
     fn push(
         &mut self,
-        cfg: &DqnConfig,
         step: ([f32; OBS_LEN], u8, f32),
         next: &[f32; OBS_LEN],
         done: bool,
         out: &mut Vec<Transition>,
     ) {
         self.steps.push_back(step);
-        let n = cfg.n_step.clamp(1, MAX_N_STEP);
-        while !self.steps.is_empty() && (done || self.steps.len() >= n) {
+        while !self.steps.is_empty() && (done || self.steps.len() >= self.n) {
             let mut ret = 0.0f32;
             let mut discount = 1.0f32;
             for (_, _, r) in &self.steps {
                 ret += discount * r;
-                discount *= cfg.gamma;
+                discount *= self.gamma;
             }
             if let Some((obs, action, _)) = self.steps.pop_front() {
                 out.push(Transition {
@@ -309,8 +313,7 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
         let reward = slot.shaper.reward(&slot.env, &step) * cfg.reward_scale;
         slot.out.clear();
         let filed = (slot.obs, action as u8, reward);
-        slot.nstep
-            .push(cfg, filed, &step.obs, step.done, &mut slot.out);
+        slot.nstep.push(filed, &step.obs, step.done, &mut slot.out);
         slot.ep_return += step.reward;
         slot.ep_steps += 1;
         slot.obs = step.obs;
@@ -378,6 +381,12 @@ impl Drop for Worker {
             let _ = t.join();
         }
     }
+}
+
+/// The network validated and shipped: the weights' moving average with `average > 0`,
+/// else the online network.
+fn shipped<'a>(cfg: &DqnConfig, averaged: &'a Mlp, online: &'a Mlp) -> &'a Mlp {
+    if cfg.average > 0.0 { averaged } else { online }
 }
 
 /// Deep Q-learning as an [`Algorithm`] of the shared loop: phase A in
@@ -454,7 +463,7 @@ impl Algorithm for Dqn<'_> {
             s.finished = None;
             return;
         }
-        let n = self.cfg.n_step.clamp(1, MAX_N_STEP);
+        let nstep = NStep::new(self.cfg.n_step, self.cfg.gamma);
         half.slots.push(Slot {
             env,
             shaper,
@@ -465,8 +474,8 @@ impl Algorithm for Dqn<'_> {
             epsilon,
             ep_return: 0.0,
             ep_steps: 0,
-            nstep: NStep::new(n),
-            out: Vec::with_capacity(n),
+            out: Vec::with_capacity(nstep.n),
+            nstep,
             stepped: false,
             finished: None,
         });
@@ -543,11 +552,7 @@ impl Algorithm for Dqn<'_> {
                     episode_return: slot.ep_return,
                     epsilon: slot.epsilon,
                 };
-                let policy = if cfg.average > 0.0 {
-                    &self.averaged
-                } else {
-                    &self.shared.online
-                };
+                let policy = shipped(cfg, &self.averaged, &self.shared.online);
                 session.finish(finished, self.updates, policy, &extra);
                 if let Some((spec, eps)) = session.next_episode() {
                     self.begin(lane, spec, eps);
@@ -569,11 +574,7 @@ impl Algorithm for Dqn<'_> {
     }
 
     fn policy(&self) -> &Mlp {
-        if self.cfg.average > 0.0 {
-            &self.averaged
-        } else {
-            &self.shared.online
-        }
+        shipped(self.cfg, &self.averaged, &self.shared.online)
     }
 
     fn updates(&self) -> u64 {
@@ -600,13 +601,13 @@ mod tests {
     #[test]
     fn n_step_returns_discount_the_next_n_rewards() {
         let c = cfg(3);
-        let mut ns = NStep::new(3);
+        let mut ns = NStep::new(3, c.gamma);
         let mut out = Vec::new();
         // Steps 0 and 1 complete nothing; step 2 completes step 0's 3-step return.
-        ns.push(&c, (obs(0.0), 0, 1.0), &obs(1.0), false, &mut out);
-        ns.push(&c, (obs(1.0), 1, 2.0), &obs(2.0), false, &mut out);
+        ns.push((obs(0.0), 0, 1.0), &obs(1.0), false, &mut out);
+        ns.push((obs(1.0), 1, 2.0), &obs(2.0), false, &mut out);
         assert!(out.is_empty());
-        ns.push(&c, (obs(2.0), 2, 4.0), &obs(3.0), false, &mut out);
+        ns.push((obs(2.0), 2, 4.0), &obs(3.0), false, &mut out);
         assert_eq!(out.len(), 1);
         assert_eq!(out[0].obs, obs(0.0));
         assert_eq!(out[0].next_obs, obs(3.0));
@@ -615,7 +616,7 @@ mod tests {
         assert_eq!(out[0].action, 0);
         // The episode ends: the two pending steps get shorter returns, no bootstrap.
         out.clear();
-        ns.push(&c, (obs(3.0), 3, 8.0), &obs(4.0), true, &mut out);
+        ns.push((obs(3.0), 3, 8.0), &obs(4.0), true, &mut out);
         let got: Vec<(f32, f32, f32, u8)> = out
             .iter()
             .map(|t| (t.obs[0], t.reward, t.discount, t.action))
@@ -651,13 +652,13 @@ mod tests {
     #[test]
     fn one_step_is_the_papers_target() {
         let c = cfg(1);
-        let mut ns = NStep::new(1);
+        let mut ns = NStep::new(1, c.gamma);
         let mut out = Vec::new();
-        ns.push(&c, (obs(0.0), 4, 3.0), &obs(1.0), false, &mut out);
+        ns.push((obs(0.0), 4, 3.0), &obs(1.0), false, &mut out);
         assert_eq!(out.len(), 1);
         assert_eq!((out[0].reward, out[0].discount), (3.0, 0.5));
         out.clear();
-        ns.push(&c, (obs(1.0), 4, -2.0), &obs(2.0), true, &mut out);
+        ns.push((obs(1.0), 4, -2.0), &obs(2.0), true, &mut out);
         assert_eq!((out[0].reward, out[0].discount), (-2.0, 0.0));
     }
 }
