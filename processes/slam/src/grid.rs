@@ -20,6 +20,9 @@
 //!   learned from them. Each cell is updated at most once per scan and a hit wins over a
 //!   pass-through (OctoMap's rule), so the many beams that cross the cells next to the robot
 //!   count as one observation, and a grazing beam never erodes the wall another beam hit.
+//!   The beams are traced eight at a time, side by side (vector lanes); the cells are the
+//!   same as one beam at a time, and so is the grid, bit for bit (the order of the free
+//!   updates does not matter).
 //!
 //! ```
 //! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
@@ -187,6 +190,7 @@ impl ScrollingGrid {
             paused: Box::new([Dda::EMPTY; SCAN_BEAMS]),
             pending: 0,
             free_update: FreeUpdate {
+                scan: 1,
                 miss: 0,
                 min: 0,
                 max: 0,
@@ -436,7 +440,13 @@ impl ScrollingGrid {
                 self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
             }
         }
-        let free = FreeUpdate { miss, min, max };
+        let free = FreeUpdate {
+            scan: self.updated.scan,
+            miss,
+            min,
+            max,
+        };
+        let mut n = 0;
         for (i, &r) in scan.iter().enumerate() {
             let Some((length, is_hit)) = classify(r) else {
                 continue;
@@ -444,14 +454,23 @@ impl ScrollingGrid {
             let (ex, ey) = end_of(i, length);
             let mut dda = Dda::new(sx, sy, ex, ey, !is_hit);
             // the traversal's parameter runs over [0, 1] along the beam's `length * inv_res` cells
-            let t_stop = radius_cells / (length * inv_res);
-            if !dda.run(t_stop, |k| {
-                free.apply(&mut self.cells, &mut self.updated, k)
-            }) {
-                self.paused[self.pending] = dda;
-                self.pending += 1;
+            dda.t_stop = radius_cells / (length * inv_res);
+            self.paused[n] = dda;
+            n += 1;
+        }
+        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
+        for block in self.paused[..n].chunks_mut(LANES) {
+            run_lanes(block, |k| free.apply(cells, marks, k));
+        }
+        // keep the traversals that paused at the radius, for `finish_scan`
+        let mut kept = 0;
+        for j in 0..n {
+            if !self.paused[j].done {
+                self.paused[kept] = self.paused[j];
+                kept += 1;
             }
         }
+        self.pending = kept;
         self.free_update = free;
     }
 
@@ -459,10 +478,12 @@ impl ScrollingGrid {
     /// radius. Does nothing when nothing is pending. Never allocates.
     pub fn finish_scan(&mut self) {
         let free = self.free_update;
-        for dda in &mut self.paused[..self.pending] {
-            dda.run(f32::INFINITY, |k| {
-                free.apply(&mut self.cells, &mut self.updated, k);
-            });
+        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
+        for block in self.paused[..self.pending].chunks_mut(LANES) {
+            for dda in block.iter_mut() {
+                dda.t_stop = f32::INFINITY;
+            }
+            run_lanes(block, |k| free.apply(cells, marks, k));
         }
         self.pending = 0;
     }
@@ -523,6 +544,9 @@ impl UpdateMarks {
 /// whether this scan already updated the cell).
 #[derive(Debug, Clone, Copy)]
 struct FreeUpdate {
+    /// The scan's mark (a copy of [`UpdateMarks::scan`], so that the loop keeps it in a
+    /// register instead of reading it back after every store to the marks).
+    scan: u8,
     miss: i8,
     min: i8,
     max: i8,
@@ -531,7 +555,8 @@ struct FreeUpdate {
 impl FreeUpdate {
     #[inline]
     fn apply(&self, cells: &mut [i8; GRID_CELLS], updated: &mut UpdateMarks, k: usize) {
-        let first = updated.first_time(k);
+        let first = updated.marks[k] != self.scan;
+        updated.marks[k] = self.scan;
         let old = cells[k];
         let new = old.saturating_sub(self.miss).clamp(self.min, self.max);
         // a select, not a branch: near the robot most cells were crossed already, farther
@@ -543,7 +568,7 @@ impl FreeUpdate {
 /// An Amanatides-Woo traversal of the cells of the segment `(sx, sy) -> (ex, ey)`
 /// (grid-local cell units), in order, from the start cell up to the end cell (included only
 /// if `include_end`), stopping at the grid's edge (the grid is convex, so a ray that left it
-/// never comes back). It can pause and resume ([`Dda::run`]) without changing the cells it
+/// never comes back). It can pause and resume ([`run_lanes`]) without changing the cells it
 /// visits.
 #[derive(Debug, Clone, Copy)]
 struct Dda {
@@ -560,6 +585,10 @@ struct Dda {
     include_end: bool,
     /// The current cell is still to be visited.
     at_new_cell: bool,
+    /// Where [`run_lanes`] pauses it: no cell entered beyond this parameter.
+    t_stop: f32,
+    /// The traversal is over.
+    done: bool,
 }
 
 impl Dda {
@@ -576,6 +605,8 @@ impl Dda {
         t_max_y: f32::INFINITY,
         include_end: false,
         at_new_cell: false,
+        t_stop: f32::INFINITY,
+        done: true,
     };
 
     fn new(sx: f32, sy: f32, ex: f32, ey: f32, include_end: bool) -> Self {
@@ -597,6 +628,8 @@ impl Dda {
             t_max_y,
             include_end,
             at_new_cell: true,
+            t_stop: f32::INFINITY,
+            done: false,
         }
     }
 
@@ -620,8 +653,9 @@ impl Dda {
 
     /// Visits cells until the traversal ends (returns `true`) or the next cell would be
     /// entered beyond parameter `t_stop` (returns `false`; a later call resumes there). The
-    /// parameter runs from 0 at the start to 1 at the end point.
-    #[inline]
+    /// parameter runs from 0 at the start to 1 at the end point. One traversal at a time:
+    /// the reference [`run_lanes`] is tested against.
+    #[cfg(test)]
     fn run(&mut self, t_stop: f32, visit: impl FnMut(usize)) -> bool {
         // on a copy, so that the compiler keeps the state in registers instead of storing it
         // back into the paused array at every cell
@@ -631,7 +665,7 @@ impl Dda {
         finished
     }
 
-    #[inline(always)]
+    #[cfg(test)]
     fn run_local(&mut self, t_stop: f32, mut visit: impl FnMut(usize)) -> bool {
         loop {
             if self.rem_x + self.rem_y == 0 {
@@ -672,6 +706,99 @@ impl Dda {
             self.at_new_cell = true;
         }
     }
+}
+
+/// Traversals [`run_lanes`] steps side by side.
+const LANES: usize = 8;
+
+/// A cell index no traversal visits (a lane with nothing to visit this round).
+const NO_CELL: u32 = u32::MAX;
+
+/// Runs the (at most [`LANES`]) traversals of `block` side by side, each until it ends
+/// (`done`) or would enter a cell beyond its `t_stop` (paused: the next call resumes it),
+/// visiting the cells `Dda::run` visits, one traversal at a time. Along one beam the axis
+/// of every step follows a pattern no branch predictor learns (about one misprediction every
+/// three cells), and as a select it is one long dependency chain; eight independent beams
+/// make the same selects side by side, in vector lanes. The cells of the beams are visited
+/// interleaved, which changes nothing for a free update (each cell is updated at most once
+/// per scan).
+fn run_lanes(block: &mut [Dda], mut visit: impl FnMut(usize)) {
+    let mut cx = [0i32; LANES];
+    let mut cy = [0i32; LANES];
+    let mut step_x = [0i32; LANES];
+    let mut step_y = [0i32; LANES];
+    let mut rem_x = [0u32; LANES];
+    let mut rem_y = [0u32; LANES];
+    let mut t_max_x = [0f32; LANES];
+    let mut t_max_y = [0f32; LANES];
+    let mut t_delta_x = [0f32; LANES];
+    let mut t_delta_y = [0f32; LANES];
+    let mut t_stop = [0f32; LANES];
+    // masks: 0 or !0
+    let mut include_end = [0u32; LANES];
+    let mut at_new = [0u32; LANES];
+    let mut active = [0u32; LANES];
+    let mut finished = [0u32; LANES];
+    for (l, d) in block.iter().enumerate().take(LANES) {
+        (cx[l], cy[l], step_x[l], step_y[l]) = (d.cx, d.cy, d.step_x, d.step_y);
+        (rem_x[l], rem_y[l]) = (d.rem_x, d.rem_y);
+        (t_max_x[l], t_max_y[l]) = (d.t_max_x, d.t_max_y);
+        (t_delta_x[l], t_delta_y[l], t_stop[l]) = (d.t_delta_x, d.t_delta_y, d.t_stop);
+        include_end[l] = mask(d.include_end);
+        at_new[l] = mask(d.at_new_cell);
+        active[l] = mask(!d.done);
+        finished[l] = mask(d.done);
+    }
+    let mut cell = [NO_CELL; LANES];
+    loop {
+        for l in 0..LANES {
+            let in_grid = mask(((cx[l] as u32) < W as u32) & ((cy[l] as u32) < H as u32));
+            let at_end = mask((rem_x[l] | rem_y[l]) == 0);
+            // the current cell: visited if new, and the end cell only if included
+            let visits = active[l] & in_grid & at_new[l] & (!at_end | include_end[l]);
+            let index = (cy[l] as u32)
+                .wrapping_mul(W as u32)
+                .wrapping_add(cx[l] as u32);
+            cell[l] = (index & visits) | (NO_CELL & !visits);
+            // over once it left the grid (convex: it never comes back) or reached its end
+            let ends = active[l] & (!in_grid | at_end);
+            finished[l] |= ends;
+            let take_x = mask((rem_x[l] != 0) & ((rem_y[l] == 0) | (t_max_x[l] < t_max_y[l])));
+            let t = if take_x != 0 { t_max_x[l] } else { t_max_y[l] };
+            let stops = mask(t > t_stop[l]);
+            let go = active[l] & !ends & !stops;
+            let (gx, gy) = (go & take_x, go & !take_x);
+            cx[l] += step_x[l] & gx as i32;
+            cy[l] += step_y[l] & gy as i32;
+            // adding +0.0 leaves a (non-negative) parameter as it is, bit for bit
+            t_max_x[l] += f32::from_bits(t_delta_x[l].to_bits() & gx);
+            t_max_y[l] += f32::from_bits(t_delta_y[l].to_bits() & gy);
+            rem_x[l] = rem_x[l].wrapping_add(gx); // adding !0 subtracts 1
+            rem_y[l] = rem_y[l].wrapping_add(gy);
+            at_new[l] = go;
+            active[l] = go;
+        }
+        for &k in &cell {
+            if k != NO_CELL {
+                visit(k as usize);
+            }
+        }
+        if active.iter().all(|&a| a == 0) {
+            break;
+        }
+    }
+    for (l, d) in block.iter_mut().enumerate().take(LANES) {
+        (d.cx, d.cy, d.rem_x, d.rem_y) = (cx[l], cy[l], rem_x[l], rem_y[l]);
+        (d.t_max_x, d.t_max_y) = (t_max_x[l], t_max_y[l]);
+        d.at_new_cell = false;
+        d.done = finished[l] != 0;
+    }
+}
+
+/// `!0` for `true`, `0` for `false`.
+#[inline(always)]
+fn mask(b: bool) -> u32 {
+    0u32.wrapping_sub(u32::from(b))
 }
 
 #[cfg(test)]
@@ -816,6 +943,91 @@ mod tests {
             &lidar,
         );
         assert!(before == *g.cells());
+    }
+
+    /// Side by side, the traversals visit the cells one at a time would, in each beam's own
+    /// order, paused at the same cells: segments of every length and direction, inside the
+    /// grid and leaving it, with and without their end cell, paused and resumed.
+    #[test]
+    fn lanes_visit_what_one_traversal_at_a_time_visits() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = |lo: f32, hi: f32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 40) as f32 / (1u64 << 24) as f32)
+        };
+        let mut lines = Vec::new();
+        for _ in 0..2000 {
+            let (mut sx, mut sy) = (uniform(60.0, 196.0), uniform(60.0, 196.0));
+            let (a, len) = (uniform(-3.2, 3.2), uniform(0.0, 300.0));
+            let (mut ex, mut ey) = (sx + len * a.cos(), sy + len * a.sin());
+            if lines.len() % 5 == 0 {
+                // from a cell centre along a diagonal or an axis: the two axes tie at every
+                // crossing, or one axis never moves
+                (sx, sy) = (sx.floor() + 0.5, sy.floor() + 0.5);
+                let (dx, dy) = match lines.len() % 4 {
+                    0 => (len, len),
+                    1 => (-len, len),
+                    2 => (len, 0.0),
+                    _ => (0.0, -len),
+                };
+                (ex, ey) = (sx + dx, sy + dy);
+            }
+            let mut d = Dda::new(sx, sy, ex, ey, lines.len() % 3 != 0);
+            d.t_stop = uniform(-0.1, 1.2);
+            lines.push(d);
+        }
+        // one at a time: (beam, cell) in order, near part then the rest
+        let mut expected: Vec<Vec<usize>> = vec![Vec::new(); lines.len()];
+        for (b, line) in lines.iter().enumerate() {
+            let mut d = *line;
+            let mut cells = Vec::new();
+            if !d.run(d.t_stop, |k| cells.push(k)) {
+                cells.push(usize::MAX); // the pause
+                d.run(f32::INFINITY, |k| cells.push(k));
+            }
+            expected[b] = cells;
+        }
+        // side by side, one lane at a time live in its block: its own visits, in its order
+        let mut got: Vec<Vec<usize>> = vec![Vec::new(); lines.len()];
+        for (g, block) in lines.chunks(LANES).enumerate() {
+            for lane in 0..block.len() {
+                let mut solo: Vec<Dda> = block
+                    .iter()
+                    .enumerate()
+                    .map(|(l, d)| if l == lane { *d } else { Dda::EMPTY })
+                    .collect();
+                let b = g * LANES + lane;
+                run_lanes(&mut solo, |k| got[b].push(k));
+                if !solo[lane].done {
+                    got[b].push(usize::MAX);
+                    solo[lane].t_stop = f32::INFINITY;
+                    run_lanes(&mut solo, |k| got[b].push(k));
+                }
+                assert!(solo[lane].done, "beam {b} not finished");
+            }
+        }
+        assert_eq!(got, expected);
+        // and all lanes live at once visit the union, each cell as often
+        let mut all = Vec::new();
+        let mut blocks = lines.clone();
+        for block in blocks.chunks_mut(LANES) {
+            run_lanes(block, |k| all.push(k));
+            for d in block.iter_mut() {
+                d.t_stop = f32::INFINITY;
+            }
+            run_lanes(block, |k| all.push(k));
+        }
+        let mut want: Vec<usize> = expected
+            .concat()
+            .into_iter()
+            .filter(|&k| k != usize::MAX)
+            .collect();
+        want.sort_unstable();
+        all.sort_unstable();
+        assert_eq!(all, want);
+        assert!(want.len() > 100_000, "{} visits", want.len());
     }
 
     #[test]

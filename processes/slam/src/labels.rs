@@ -25,9 +25,11 @@
 //! largest occupancy probability among its cells. Unknown cells (value 0) and cells outside
 //! the grid count as [`DEFAULT_UNKNOWN_PRIOR`] = 0.3, see [`OccupancyLut`]. The five
 //! trajectories overlap near the robot, so the online stage visits each distinct lattice point
-//! once (about 2,500 of the 9,000 labelled ones) and folds its cell into all ten (action,
-//! label) maxima at once, and it takes the maximum of the cell values, not of probabilities
-//! (the table is non-decreasing, so that is the same), looking the table up ten times a tick.
+//! once (about 2,500 of the 9,000 labelled ones); the points are grouped by the set of
+//! (action, label) pairs they belong to (41 sets by default), the largest cell value of a
+//! set's points is found first and folded into its pairs' maxima once. It takes the maximum
+//! of the cell values, not of probabilities (the table is non-decreasing, so that is the
+//! same), looking the table up ten times a tick.
 //!
 //! ```
 //! use floe_slam::labels::{Label, TrajectoryLabels, LabelParams};
@@ -44,6 +46,8 @@ use std::f32::consts::FRAC_1_SQRT_2;
 use sim::geometry::{Pose2, Vec2};
 use sim::robot::{N_ACTIONS, RobotParams};
 use sim::trajectory::{HORIZON_S, Trajectories};
+
+use shared_types::GRID_CELLS;
 
 use crate::grid::{DEFAULT_RESOLUTION_M, ScrollingGrid, floor_i32, local_index, probability};
 
@@ -149,11 +153,13 @@ pub struct TrajectoryLabels {
     points: Vec<[f32; 2]>,
     /// `[start, end)` into `points` per action and label.
     ranges: [[(usize, usize); 2]; N_ACTIONS],
-    /// Every distinct point once (the online stage reads these)...
+    /// Every distinct point once (the online stage reads these), sorted by the set of
+    /// groups it belongs to, then row-major...
     distinct: Vec<[f32; 2]>,
-    /// ... and, per distinct point, `0xFF` in lane [`group`]`(action, label)` of each group it
-    /// belongs to, `0` elsewhere (16 lanes: one SIMD register).
-    membership: Vec<[u8; GROUP_LANES]>,
+    /// ... and the runs of `distinct` with one set of groups: `[start, end)` and the set, `0xFF`
+    /// in lane [`group`]`(action, label)` of each group, `0` elsewhere (16 lanes: one SIMD
+    /// register).
+    sets: Vec<(usize, usize, [u8; GROUP_LANES])>,
     lattice_step_m: f32,
     support_radius_m: f32,
 }
@@ -213,13 +219,13 @@ impl TrajectoryLabels {
             *range = [(start, mid), (mid, points.len())];
         }
         points.shrink_to_fit();
-        let (distinct, membership) = distinct_points(&points, &ranges, step);
+        let (distinct, sets) = distinct_points(&points, &ranges, step);
         Self {
             trajectories,
             points,
             ranges,
             distinct,
-            membership,
+            sets,
             lattice_step_m: step,
             support_radius_m: support_radius,
         }
@@ -289,18 +295,30 @@ impl TrajectoryLabels {
         let cells = grid.cells();
         // Cell values biased by 128 so that unsigned byte maxima order them as `i8` does and
         // 0 is below every value (a lane no point touched). A point outside the grid counts
-        // as unknown, cell value 0.
+        // as unknown, cell value 0. The largest value of each run of points with one set of
+        // groups is folded into the lanes of that set once (41 sets for the 2,543 points of the
+        // default labels):
+        // the same maxima as folding point by point, with one byte maximum per point.
         let mut lanes = [0u8; GROUP_LANES];
-        for (p, member) in self.distinct.iter().zip(&self.membership) {
-            let lx = ox + c * p[0] - s * p[1];
-            let ly = oy + s * p[0] + c * p[1];
-            let v = match local_index(floor_i32(lx), floor_i32(ly)) {
-                Some(k) => cells[k],
-                None => 0,
-            };
-            let biased = (v as u8) ^ 0x80;
-            for (lane, &m) in lanes.iter_mut().zip(member) {
-                *lane = (*lane).max(biased & m);
+        for &(b, e, set) in &self.sets {
+            let mut top = 0u8;
+            // the cell indices eight points at a time (vector lanes), then the reads
+            let points = &self.distinct[b..e];
+            let mut chunks = points.chunks_exact(8);
+            for chunk in &mut chunks {
+                let mut index = [0usize; 8];
+                for (slot, p) in index.iter_mut().zip(chunk) {
+                    *slot = cell_of(ox, oy, c, s, p);
+                }
+                for k in index {
+                    top = top.max(read_biased(cells, k));
+                }
+            }
+            for p in chunks.remainder() {
+                top = top.max(read_biased(cells, cell_of(ox, oy, c, s, p)));
+            }
+            for (lane, &m) in lanes.iter_mut().zip(&set) {
+                *lane = (*lane).max(top & m);
             }
         }
         let mut out = [[0.0f32; N_ACTIONS]; 2];
@@ -320,6 +338,25 @@ impl TrajectoryLabels {
     }
 }
 
+/// The index of the cell under robot-frame point `p` placed at the pose (grid-local origin
+/// `(ox, oy)`, heading cosine and sine over the resolution `c`, `s`), [`OUTSIDE`] outside
+/// the grid.
+#[inline(always)]
+fn cell_of(ox: f32, oy: f32, c: f32, s: f32, p: &[f32; 2]) -> usize {
+    let lx = ox + c * p[0] - s * p[1];
+    let ly = oy + s * p[0] + c * p[1];
+    local_index(floor_i32(lx), floor_i32(ly)).unwrap_or(OUTSIDE)
+}
+
+/// [`cell_of`] outside the grid.
+const OUTSIDE: usize = usize::MAX;
+
+/// The cell value at `k` biased by 128 (`0x80` for unknown and for [`OUTSIDE`]).
+#[inline(always)]
+fn read_biased(cells: &[i8; GRID_CELLS], k: usize) -> u8 {
+    (cells.get(k).copied().unwrap_or(0) as u8) ^ 0x80
+}
+
 /// Lanes of a membership mask: the ten (action, label) groups, padded to 16 bytes.
 const GROUP_LANES: usize = 16;
 const _: () = assert!(2 * N_ACTIONS <= GROUP_LANES);
@@ -331,12 +368,14 @@ fn group(action: usize, label: usize) -> usize {
 }
 
 /// The distinct points of all groups (all lie on one lattice of step `step`, so equal points
-/// are equal lattice indices) and the groups each belongs to.
+/// are equal lattice indices), sorted by the set of groups each belongs to, and the runs of
+/// one set.
+#[expect(clippy::type_complexity, reason = "the two vectors TrajectoryLabels keeps")]
 fn distinct_points(
     points: &[[f32; 2]],
     ranges: &[[(usize, usize); 2]; N_ACTIONS],
     step: f32,
-) -> (Vec<[f32; 2]>, Vec<[u8; GROUP_LANES]>) {
+) -> (Vec<[f32; 2]>, Vec<(usize, usize, [u8; GROUP_LANES])>) {
     let mut keyed: Vec<((i64, i64), usize)> = Vec::with_capacity(points.len());
     for (a, range) in ranges.iter().enumerate() {
         for (label, &(b, e)) in range.iter().enumerate() {
@@ -346,22 +385,33 @@ fn distinct_points(
             }
         }
     }
-    // row-major order keeps neighbouring points together (cache-friendly grid reads)
     keyed.sort_unstable_by_key(|&((i, j), g)| (j, i, g));
-    let mut distinct: Vec<[f32; 2]> = Vec::new();
-    let mut membership: Vec<[u8; GROUP_LANES]> = Vec::new();
+    // each distinct point and its set of groups
+    let mut members: Vec<([u8; GROUP_LANES], (i64, i64))> = Vec::new();
     let mut last = None;
     for (key, g) in keyed {
         if last != Some(key) {
             last = Some(key);
-            distinct.push([key.0 as f32 * step, key.1 as f32 * step]);
-            membership.push([0; GROUP_LANES]);
+            members.push(([0; GROUP_LANES], key));
         }
-        if let Some(m) = membership.last_mut() {
-            m[g] = 0xFF;
+        if let Some(m) = members.last_mut() {
+            m.0[g] = 0xFF;
         }
     }
-    (distinct, membership)
+    // by set, then row-major within a set (neighbouring points together: cache-friendly)
+    members.sort_unstable_by_key(|&(set, (i, j))| (set, j, i));
+    let distinct = members
+        .iter()
+        .map(|&(_, (i, j))| [i as f32 * step, j as f32 * step])
+        .collect();
+    let mut sets: Vec<(usize, usize, [u8; GROUP_LANES])> = Vec::new();
+    for (k, &(set, _)) in members.iter().enumerate() {
+        match sets.last_mut() {
+            Some(run) if run.2 == set => run.1 = k + 1,
+            _ => sets.push((k, k + 1, set)),
+        }
+    }
+    (distinct, sets)
 }
 
 #[cfg(test)]

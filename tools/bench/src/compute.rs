@@ -22,6 +22,9 @@ pub const SCENARIO: &str = "paper-case1";
 /// What the table says about a figure that needs the trainer when it is missing.
 pub const NO_TRAINER: &str = "n/a (trainer not built yet)";
 
+/// Rounds of `Env::step` and bare casts that [`sim_figures`] alternates.
+const SIM_ROUNDS: usize = 30;
+
 /// `Env::step` (advance, odometry, reward, the 24-beam observation) against the same scans'
 /// bare ray casts (the static map's BVH only: no people, noise or bookkeeping).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -65,34 +68,44 @@ pub fn sim_figures(b: &Budget) -> Result<SimFigures, String> {
     let max = scenario.lidar.range_max;
     let n = b.sim_steps as usize;
 
+    // In rounds, each `Env::step` run followed by the bare casts from its poses, so that both
+    // see the same stretches of a shared machine's speed (one long run of each gave ratios
+    // from 1.3x to 1.9x on one machine within minutes).
     let mut env = Env::new(scenario.clone());
+    let world = World::new(&scenario, 1);
     let mut rng = SplitMix64::seed_from_u64(7);
     let mut seed = 1u64;
     env.reset(seed);
-    let mut poses: Vec<Pose2> = Vec::with_capacity(n);
-    let t0 = Instant::now();
-    for _ in 0..n {
-        let step = env.step(action(&mut rng));
-        black_box(&step.obs);
-        poses.push(env.world().pose());
-        if step.done {
-            seed += 1;
-            env.reset(seed);
+    let round = n.div_ceil(SIM_ROUNDS).max(1);
+    let mut poses: Vec<Pose2> = Vec::with_capacity(round);
+    let (mut env_s, mut bare_s) = (0.0, 0.0);
+    let mut done = 0;
+    while done < n {
+        let steps = round.min(n - done);
+        poses.clear();
+        let t0 = Instant::now();
+        for _ in 0..steps {
+            let step = env.step(action(&mut rng));
+            black_box(&step.obs);
+            poses.push(env.world().pose());
+            if step.done {
+                seed += 1;
+                env.reset(seed);
+            }
         }
+        env_s += t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        for p in &poses {
+            black_box(cast_bare(
+                world.map(),
+                black_box(*p),
+                POLICY_BEAMS.iter().copied(),
+                max,
+            ));
+        }
+        bare_s += t0.elapsed().as_secs_f64();
+        done += steps;
     }
-    let env_s = t0.elapsed().as_secs_f64();
-
-    let world = World::new(&scenario, 1);
-    let t0 = Instant::now();
-    for p in &poses {
-        black_box(cast_bare(
-            world.map(),
-            black_box(*p),
-            POLICY_BEAMS.iter().copied(),
-            max,
-        ));
-    }
-    let bare_s = t0.elapsed().as_secs_f64();
 
     // The full scan floe-sim publishes, against 360 bare rays from the same poses.
     let mut env = Env::new(scenario.clone());
