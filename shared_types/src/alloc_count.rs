@@ -201,6 +201,9 @@ pub struct LoopStats {
     counting: bool,
     mark: AllocCounts,
     mark_sent: u64,
+    /// CPU time of the loop's thread while counting, ns; `None` once a reading failed.
+    cpu_ns: Option<u64>,
+    mark_cpu: Option<u64>,
 }
 
 impl LoopStats {
@@ -208,6 +211,7 @@ impl LoopStats {
     pub fn new(process: &str) -> Self {
         Self {
             process: process.to_string(),
+            cpu_ns: Some(0),
             ..Self::default()
         }
     }
@@ -216,6 +220,7 @@ impl LoopStats {
     pub fn start(&mut self, sent: u64) {
         if !self.counting {
             self.counting = true;
+            self.mark_cpu = thread_cpu_ns();
             self.mark = counts();
             self.mark_sent = sent;
         }
@@ -242,6 +247,10 @@ impl LoopStats {
             self.allocations.inside += grown.inside;
             self.allocations.outside += grown.outside;
             self.loans += sent.saturating_sub(self.mark_sent);
+            self.cpu_ns = match (self.cpu_ns, self.mark_cpu, thread_cpu_ns()) {
+                (Some(total), Some(from), Some(to)) => Some(total + to.saturating_sub(from)),
+                _ => None,
+            };
         }
     }
 
@@ -276,6 +285,11 @@ impl LoopStats {
         }
     }
 
+    /// CPU time the loop's thread ran while counting, ns, if the kernel reports it.
+    pub fn cpu_ns(&self) -> Option<u64> {
+        self.cpu_ns
+    }
+
     /// Resident memory of this process, KiB (from /proc/self/status), if readable.
     pub fn rss_kib() -> Option<u64> {
         let s = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -304,6 +318,7 @@ impl LoopStats {
             loans: self.loans,
             waitset_wakeups: self.waitset_wakeups,
             rss_kib: Self::rss_kib(),
+            cpu_ns: self.cpu_ns,
         }
     }
 
@@ -347,4 +362,64 @@ pub struct LoopReport {
     pub waitset_wakeups: u64,
     /// Resident memory at the end, KiB.
     pub rss_kib: Option<u64>,
+    /// CPU time of the loop's thread while counting, ns (what the ticks cost in compute,
+    /// the waiting excluded); absent where the kernel does not report it.
+    #[serde(default)]
+    pub cpu_ns: Option<u64>,
+}
+
+/// CPU time the calling thread has run so far, ns: the first field of
+/// `/proc/thread-self/schedstat`, `None` where it cannot be read. Reads into a stack buffer:
+/// allocates nothing (called at the start of counting, inside a tick).
+pub fn thread_cpu_ns() -> Option<u64> {
+    use std::io::Read;
+    let mut file = std::fs::File::open("/proc/thread-self/schedstat").ok()?;
+    let mut buf = [0u8; 128];
+    let n = file.read(&mut buf).ok()?;
+    let text = std::str::from_utf8(buf.get(..n)?).ok()?;
+    text.split_ascii_whitespace().next()?.parse().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Spins for about `ms` of wall time (CPU time on this thread).
+    fn busy(ms: u64) -> u64 {
+        let t = std::time::Instant::now();
+        let mut x = 0u64;
+        while t.elapsed() < std::time::Duration::from_millis(ms) {
+            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+        }
+        x
+    }
+
+    #[test]
+    fn the_loop_threads_cpu_time_is_counted_while_counting_only() {
+        let Some(first) = thread_cpu_ns() else {
+            // no schedstat (a kernel without CONFIG_SCHED_INFO): the report says so
+            let mut stats = LoopStats::new("test");
+            stats.start(0);
+            stats.stop(0);
+            assert_eq!(stats.report().cpu_ns, None);
+            return;
+        };
+        busy(5);
+        let second = thread_cpu_ns().unwrap();
+        assert!(second > first, "{first} -> {second}");
+
+        let mut stats = LoopStats::new("test");
+        busy(30); // before counting: not counted
+        stats.start(0);
+        busy(20);
+        stats.stop(0);
+        busy(30); // after: not counted
+        stats.start(0);
+        busy(20);
+        stats.stop(0);
+        let ns = stats.report().cpu_ns.unwrap();
+        // 40 ms spun while counting; the thread may be descheduled, never run more
+        assert!(ns <= 45_000_000, "{ns} ns");
+        assert!(ns >= 1_000_000, "{ns} ns");
+    }
 }

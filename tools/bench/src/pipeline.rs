@@ -93,6 +93,9 @@ pub struct MemoryRow {
     pub iceoryx2_allocations: u64,
     /// Made outside iceoryx2 calls (floe's own), while counting.
     pub floe_allocations: u64,
+    /// CPU time of the process's loop per tick while counting, us (its compute and the
+    /// cost of its wake-ups, not the time it waits).
+    pub cpu_us_per_tick: Option<f64>,
 }
 
 impl MemoryRow {
@@ -120,6 +123,10 @@ impl MemoryRow {
             allocations: s.allocations,
             iceoryx2_allocations: s.allocations_inside_iceoryx2,
             floe_allocations: s.allocations_outside_iceoryx2,
+            cpu_us_per_tick: s
+                .cpu_ns
+                .filter(|_| s.ticks > 0)
+                .map(|ns| ns as f64 / 1e3 / s.ticks as f64),
             process: s.process,
         })
     }
@@ -452,6 +459,14 @@ mod tests {
             (300, 298, 2),
             "measured, not clamped"
         );
+        assert_eq!(
+            m.cpu_us_per_tick, None,
+            "stats without CPU time (older processes)"
+        );
+        let mut with_cpu = s.clone();
+        with_cpu["cpu_ns"] = serde_json::json!(4_250_000);
+        let m = MemoryRow::from_stats(&with_cpu).unwrap();
+        assert_eq!(m.cpu_us_per_tick, Some(42.5));
         assert!(MemoryRow::from_stats(&serde_json::json!({"ticks": 1})).is_err());
     }
 }

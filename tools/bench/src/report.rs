@@ -446,6 +446,8 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
                 format!("{:.2}", r.iceoryx2_allocs_per_tick),
                 format!("{:.4}", r.floe_allocs_per_tick),
                 format!("{} in {} ticks", r.floe_allocations, r.ticks),
+                r.cpu_us_per_tick
+                    .map_or("-".into(), |us| format!("{us:.1} us")),
             ]
         })
         .collect();
@@ -457,6 +459,7 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
             "inside iceoryx2/tick",
             "floe's own/tick",
             "floe's own",
+            "CPU/tick",
         ],
         &t,
         1,
@@ -464,6 +467,10 @@ fn render_memory(out: &mut String, m: &[MemoryRow]) {
     let _ = writeln!(
         out,
         "  measured: each allocation counts as inside iceoryx2 (made during an iceoryx2 call) or floe's own (made anywhere else)"
+    );
+    let _ = writeln!(
+        out,
+        "  CPU/tick: the CPU time of the process's loop thread while counting (/proc/thread-self/schedstat) over its ticks: compute and wake-ups, not waiting"
     );
 }
 
@@ -862,6 +869,7 @@ pub(crate) mod tests {
                 allocations: 500,
                 iceoryx2_allocations: 500,
                 floe_allocations: 0,
+                cpu_us_per_tick: Some(12.5),
             }]),
             ipc_costs: None,
             others_cpu_pct: BTreeMap::from([("ipc".to_string(), 12.5)]),
@@ -909,6 +917,7 @@ pub(crate) mod tests {
             "rss_kib",
             "allocs_per_tick",
             "floe_allocs_per_tick",
+            "cpu_us_per_tick",
         ] {
             assert!(m.get(k).is_some(), "memory row without {k}");
         }
