@@ -836,3 +836,43 @@ fn a_waitset_waits_on_several_topics() {
     assert!(estops.try_wait().unwrap() > 0);
     assert!(!estop_sub.receive().unwrap().unwrap().is_engaged());
 }
+
+#[test]
+fn wait_and_consume_drains_the_listeners_that_fired_and_only_those() {
+    let node = node(unique_ns("wsc"));
+    let scans = node.listener::<LaserScan>().unwrap();
+    let estops = node.listener::<EStop>().unwrap();
+    let actions = node.listener::<Action>().unwrap();
+    let (estop_pub, action_pub) = (
+        node.publisher::<EStop>().unwrap(),
+        node.publisher::<Action>().unwrap(),
+    );
+    let waitset = node.waitset().unwrap();
+    let listeners = [scans, estops, actions];
+    let _guards = waitset.attach_all(&listeners).unwrap();
+
+    // one topic fired: it is drained, so the next wait sleeps (times out)
+    estop_pub.publish(&EStop::release(Header::now())).unwrap();
+    waitset.wait_and_consume(&listeners, WAIT).unwrap();
+    assert_eq!(listeners[1].try_wait().unwrap(), 0, "drained");
+    assert_eq!(waitset.wait(Duration::from_millis(20)).unwrap(), 0);
+
+    // two fired: both drained in one call
+    estop_pub.publish(&EStop::release(Header::now())).unwrap();
+    action_pub.publish_with(|a| a.index = 1).unwrap();
+    // both notifications are pending before the wait (they were sent first)
+    waitset.wait_and_consume(&listeners, WAIT).unwrap();
+    assert_eq!(listeners[1].try_wait().unwrap(), 0);
+    assert_eq!(listeners[2].try_wait().unwrap(), 0);
+    assert_eq!(waitset.wait(Duration::from_millis(20)).unwrap(), 0);
+
+    // a listener passed but not attached is drained every time
+    let extra = node.listener::<Action>().unwrap();
+    action_pub.publish_with(|a| a.index = 2).unwrap();
+    waitset
+        .wait_and_consume(std::slice::from_ref(&extra), WAIT)
+        .unwrap();
+    assert_eq!(extra.try_wait().unwrap(), 0, "drained though not attached");
+    // the attached action listener fired and was not passed: still pending
+    assert!(waitset.wait(Duration::from_millis(20)).unwrap() > 0);
+}

@@ -59,6 +59,10 @@ pub struct WaitSet {
     waitset: iceoryx2::waitset::WaitSet<Ipc>,
     // for error messages only; filled while attaching, never in a wait
     topics: RefCell<Vec<ServicePath>>,
+    /// Each attachment, in the order attached: its id and the address of its listener (a
+    /// listener cannot move while attached: the guard borrows it), so that
+    /// [`wait_and_consume`](Self::wait_and_consume) drains only the listeners that fired.
+    attached: RefCell<Vec<(WaitSetAttachmentId<Ipc>, usize)>>,
 }
 
 impl fmt::Debug for WaitSet {
@@ -81,6 +85,11 @@ impl fmt::Debug for WaitSetGuard<'_, '_> {
             .field("path", &self.path)
             .finish()
     }
+}
+
+/// A listener's identity while it is attached: its address.
+fn address(listener: &Listener) -> usize {
+    core::ptr::from_ref(listener) as usize
 }
 
 /// One attachment that had an event in a [`WaitSet::wait_with`].
@@ -108,6 +117,7 @@ impl FloeNode {
         Ok(WaitSet {
             waitset,
             topics: RefCell::new(Vec::new()),
+            attached: RefCell::new(Vec::new()),
         })
     }
 }
@@ -122,6 +132,9 @@ impl WaitSet {
         let guard = iox(|| self.waitset.attach_notification(listener.as_iox()))
             .map_err(|cause| WaitSetError::Attach { path, cause })?;
         self.topics.borrow_mut().push(path);
+        self.attached
+            .borrow_mut()
+            .push((WaitSetAttachmentId::from_guard(&guard), address(listener)));
         Ok(WaitSetGuard { guard, path })
     }
 
@@ -133,16 +146,40 @@ impl WaitSet {
         listeners.iter().map(|l| self.attach(l)).collect()
     }
 
-    /// [`wait`](Self::wait)s, then consumes the notifications of `listeners` (the WaitSet
-    /// only says that something arrived), so the next wait sleeps until the next publish.
+    /// [`wait`](Self::wait)s, then consumes the notifications of those of `listeners` that
+    /// had an event (the WaitSet only says that something arrived), so the next wait sleeps
+    /// until the next publish. Draining a listener that had nothing costs a system call (2-3
+    /// us on a 2-core VM): `floe-drive` wakes on one of three topics at a time. A notification
+    /// that arrives on another listener between the wait and the drain ends the next wait at
+    /// once; the caller polls its subscribers either way, so nothing is missed. Listeners
+    /// passed but not attached to this WaitSet are drained every time. Allocates nothing.
     pub fn wait_and_consume(
         &self,
         listeners: &[Listener],
         timeout: Duration,
     ) -> Result<(), WaitError> {
-        self.wait(timeout)?;
+        let attached = self.attached.borrow();
+        // bit k: attachment k had an event (attachments past the 64th count as always)
+        let mut fired = 0u64;
+        self.wait_with(timeout, |woken| {
+            for (k, (id, _)) in attached.iter().enumerate() {
+                if woken.id == id {
+                    fired |= 1u64.checked_shl(k as u32).unwrap_or(0);
+                }
+            }
+        })?;
         for l in listeners {
-            l.try_wait()?;
+            let addr = address(l);
+            let mut entries = attached.iter().enumerate().filter(|(_, (_, a))| *a == addr);
+            let drain = match entries.next() {
+                None => true, // not attached here: no event tells
+                Some(first) => std::iter::once(first)
+                    .chain(entries)
+                    .any(|(k, _)| k >= 64 || fired & (1u64 << k) != 0),
+            };
+            if drain {
+                l.try_wait()?;
+            }
         }
         Ok(())
     }
