@@ -170,14 +170,13 @@ impl WaitSet {
         })?;
         for l in listeners {
             let addr = address(l);
-            let mut entries = attached.iter().enumerate().filter(|(_, (_, a))| *a == addr);
-            let drain = match entries.next() {
-                None => true, // not attached here: no event tells
-                Some(first) => std::iter::once(first)
-                    .chain(entries)
-                    .any(|(k, _)| k >= 64 || fired & (1u64 << k) != 0),
-            };
-            if drain {
+            // not attached here: no event tells, so drain it
+            let (mut attached_here, mut had_event) = (false, false);
+            for (k, _) in attached.iter().enumerate().filter(|(_, (_, a))| *a == addr) {
+                attached_here = true;
+                had_event |= k >= 64 || fired & (1u64 << k) != 0;
+            }
+            if !attached_here || had_event {
                 l.try_wait()?;
             }
         }
