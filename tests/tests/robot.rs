@@ -147,7 +147,7 @@ fn the_emulated_robot_reaches_the_goal_through_the_real_drivers() {
     assert_eq!(lidar["fill"]["min_covered"].as_u64(), Some(360), "{lidar}");
     assert_eq!(lidar["bad_nodes"].as_u64(), Some(0), "{lidar}");
     // the drive commanded at the PID rate, read the encoders at the launch file's 100 Hz,
-    // and kept the link up
+    // and lost the link at most once, getting it back
     let drive = report(&out, "drive");
     let seconds = summary.sim_time_s;
     let rate = |what: &str| drive["link"][what].as_f64().unwrap() / seconds;
@@ -159,9 +159,10 @@ fn the_emulated_robot_reaches_the_goal_through_the_real_drivers() {
         (rate("encoder_reads") - 100.0).abs() < 10.0,
         "{drive} in {seconds} s"
     );
-    // A reply timeout drops the link and the drive reconnects. Under the parallel suite on
-    // 2 cores one scheduling stall held a reply past the 50 ms timeout once (1 in about 3,300
-    // exchanges); a second, or a link that did not come back, is a fault.
+    // A reply timeout drops the link and the drive reconnects (after a 250 ms back-off).
+    // Under the parallel suite on 2 cores one scheduling stall held a reply past the 50 ms
+    // timeout once (1 in about 3,300 exchanges); a second timed-out exchange, or a link that
+    // did not come back, is a fault.
     let timeouts = drive["link"]["timeouts"].as_u64().unwrap();
     assert!(timeouts <= 1, "{drive}");
     assert_eq!(
