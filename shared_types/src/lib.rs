@@ -70,11 +70,11 @@ pub use people::{MAX_PEOPLE, People, Person};
 pub use pod::Pod;
 pub use policy::{ACTIONS, Action, TrajectoryOccupancy};
 pub use port::{
-    Claim, ClaimError, CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError, FloeNode,
-    FloeNodeBuilder, Ipc, LOG_LEVEL_ENV, Listener, LoanedSample, MIN_TIMED_WAIT, NodeCreateError,
-    OpenError, PortCounts, Publisher, RawSample, RawTap, ReadySample, ReceiveError, Sample,
-    SendError, ServiceInfo, Subscriber, TapOpenError, WaitError, WaitMode, WaitSet, WaitSetError,
-    WaitSetGuard, Waiter, Woken, cleanup_dead_nodes, floe_config,
+    CLEANUP_WAIT, Claim, ClaimError, CleanupError, ConfigError, DeadNodeCleanup, DiscoveryError,
+    FloeNode, FloeNodeBuilder, Ipc, LOG_LEVEL_ENV, Listener, LoanedSample, MIN_TIMED_WAIT,
+    NodeCreateError, OpenError, PortCounts, Publisher, RawSample, RawTap, ReadySample,
+    ReceiveError, Sample, SendError, ServiceInfo, Subscriber, TapOpenError, WaitError, WaitMode,
+    WaitSet, WaitSetError, WaitSetGuard, Waiter, Woken, cleanup_dead_nodes, floe_config,
 };
 pub use pose::{Goal, Pose2D};
 pub use qos::{Qos, TAPS, qos};

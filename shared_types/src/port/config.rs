@@ -18,6 +18,7 @@
 //! ```
 
 use std::sync::Once;
+use std::time::Duration;
 
 use iceoryx2::node::{NodeCleanupFailure, NodeListFailure};
 use iceoryx2::prelude::*;
@@ -107,17 +108,27 @@ pub fn floe_config(domain: Option<&str>) -> Result<Config, ConfigError> {
     })
 }
 
+/// How long a sweep waits for a dead node that another thread or process is already removing.
+///
+/// iceoryx2 lets one thread per process remove dead nodes at a time (a process-wide flag, not a
+/// per-node lock), so a sweep that does not wait reports a node as failed whenever any other
+/// thread of the process happens to be removing any dead node, even in another domain. Removing
+/// one node takes well under a millisecond; the wait only ever happens at start-up or on request.
+pub const CLEANUP_WAIT: Duration = Duration::from_millis(250);
+
 /// What a sweep for dead nodes did.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct DeadNodeCleanup {
     /// Dead nodes whose resources were removed.
     pub cleaned: u64,
-    /// Dead nodes that could not be removed (no permission, or another process is at it).
+    /// Dead nodes that could not be removed (no permission, or another process still at it after
+    /// [`CLEANUP_WAIT`]).
     pub failed: u64,
 }
 
 /// Removes the resources of every dead node (a process that died without cleaning up, e.g. by
-/// `SIGKILL`) in `domain` (see [`floe_config()`]), without creating a node.
+/// `SIGKILL`) in `domain` (see [`floe_config()`]), without creating a node. A node that another
+/// thread or process is removing is waited for, up to [`CLEANUP_WAIT`].
 pub fn cleanup_dead_nodes(domain: Option<&str>) -> Result<DeadNodeCleanup, CleanupError> {
     init_logging();
     let cfg = floe_config(domain)?;
@@ -125,7 +136,7 @@ pub fn cleanup_dead_nodes(domain: Option<&str>) -> Result<DeadNodeCleanup, Clean
     iox(|| {
         Node::<Ipc>::list(&cfg, |state| {
             if let NodeState::Dead(view) = state {
-                match view.try_remove_stale_resources() {
+                match view.blocking_remove_stale_resources(CLEANUP_WAIT) {
                     Ok(()) => report.cleaned += 1,
                     Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => (),
                     Err(_) => report.failed += 1,

@@ -57,7 +57,8 @@ pub mod waitset;
 
 pub use claim::{Claim, ClaimError};
 pub use config::{
-    CleanupError, ConfigError, DeadNodeCleanup, LOG_LEVEL_ENV, cleanup_dead_nodes, floe_config,
+    CLEANUP_WAIT, CleanupError, ConfigError, DeadNodeCleanup, LOG_LEVEL_ENV, cleanup_dead_nodes,
+    floe_config,
 };
 pub use discovery::{DiscoveryError, PortCounts, ServiceInfo};
 pub use listener::{Listener, MIN_TIMED_WAIT, WaitError, WaitMode, Waiter};

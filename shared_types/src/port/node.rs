@@ -37,7 +37,7 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
 
-use super::config::{ConfigError, DeadNodeCleanup, floe_config, init_logging};
+use super::config::{CLEANUP_WAIT, ConfigError, DeadNodeCleanup, floe_config, init_logging};
 use super::{Ipc, Listener, Publisher, Subscriber, iox};
 use crate::qos::qos;
 use crate::topics::{Namespace, NamespaceError, ServicePath, Topic, TopicSample};
@@ -237,7 +237,7 @@ impl FloeNodeBuilder {
             name: self.name.clone(),
             cause,
         })?;
-        let swept = iox(|| node.try_cleanup_dead_nodes());
+        let swept = iox(|| node.blocking_cleanup_dead_nodes(CLEANUP_WAIT));
         Ok(FloeNode {
             node,
             namespace,
@@ -302,7 +302,7 @@ impl FloeNode {
 
     /// Sweeps the node's domain for dead nodes again.
     pub fn cleanup_dead_nodes(&self) -> DeadNodeCleanup {
-        let s = iox(|| self.node.try_cleanup_dead_nodes());
+        let s = iox(|| self.node.blocking_cleanup_dead_nodes(CLEANUP_WAIT));
         DeadNodeCleanup {
             cleaned: s.cleanups,
             failed: s.failed_cleanups,
