@@ -48,6 +48,8 @@ pub type Input = SVector<f32, OBS_LEN>;
 pub type Hidden = SVector<f32, HIDDEN>;
 /// The output vector (one Q-value per action).
 pub type Output = SVector<f32, N_ACTIONS>;
+/// Layer 2's weights, 64 x 64: the largest layer (4,096 of the 6,341 parameters).
+pub type HiddenWeights = SMatrix<f32, HIDDEN, HIDDEN>;
 
 /// The network. Fields are public so the trainer can add backward passes and Adam
 /// without copying; shapes are fixed by the types.
@@ -58,7 +60,7 @@ pub struct Mlp {
     /// Layer 1 bias, 64.
     pub b1: Hidden,
     /// Layer 2 weights, 64 x 64.
-    pub w2: Box<SMatrix<f32, HIDDEN, HIDDEN>>,
+    pub w2: Box<HiddenWeights>,
     /// Layer 2 bias, 64.
     pub b2: Hidden,
     /// Output weights, 5 x 64.

@@ -384,24 +384,66 @@ impl Adam {
 
     /// One step: `net -= lr * m_hat / (sqrt(v_hat) + eps)`. Allocates nothing.
     pub fn step(&mut self, net: &mut Mlp, grads: &Mlp) {
-        self.t += 1;
-        let (b1, b2) = (self.beta1, self.beta2);
-        let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
-        let c2 = 1.0 - b2.powi(self.t.min(i32::MAX as u64) as i32);
-        let step = self.lr * c2.sqrt() / c1;
-        let eps = self.eps * c2.sqrt();
+        let step = self.next_step();
         for (((p, g), m), v) in slices_mut(net)
             .into_iter()
             .zip(slices(grads))
             .zip(slices_mut(&mut self.m))
             .zip(slices_mut(&mut self.v))
         {
-            for k in 0..p.len() {
-                let gk = g[k];
-                m[k] = b1 * m[k] + (1.0 - b1) * gk;
-                v[k] = b2 * v[k] + (1.0 - b2) * gk * gk;
-                p[k] -= step * m[k] / (v[k].sqrt() + eps);
-            }
+            let g = &g[..p.len()];
+            step.apply(p, m, v, |k| g[k]);
+        }
+    }
+
+    /// Counts a step and returns its constants, for a caller that applies the step to the
+    /// parameters in parts ([`AdamStep::apply`] on each, e.g. on several threads, with
+    /// [`Adam::moments_mut`]); [`Adam::step`] is this on every slice of [`slices`].
+    pub fn next_step(&mut self) -> AdamStep {
+        self.t += 1;
+        let (b1, b2) = (self.beta1, self.beta2);
+        let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
+        let c2 = 1.0 - b2.powi(self.t.min(i32::MAX as u64) as i32);
+        AdamStep {
+            b1,
+            b2,
+            step: self.lr * c2.sqrt() / c1,
+            eps: self.eps * c2.sqrt(),
+        }
+    }
+
+    /// The first and second moments, shaped like the network.
+    pub fn moments_mut(&mut self) -> (&mut Mlp, &mut Mlp) {
+        (&mut self.m, &mut self.v)
+    }
+}
+
+/// The constants of one Adam step, bias corrections folded in ([`Adam::next_step`]).
+///
+/// Every parameter's update depends only on its own gradient and moments, so applying a
+/// step slice by slice, in any order or on any thread, gives the same network bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdamStep {
+    b1: f32,
+    b2: f32,
+    step: f32,
+    eps: f32,
+}
+
+impl AdamStep {
+    /// The step on the parameters `p` with their moments `m` and `v` (all as long as `p`)
+    /// and the gradient `grad(k)` of parameter `k`: a sum of partial gradients can be formed
+    /// on the fly.
+    #[inline]
+    pub fn apply(&self, p: &mut [f32], m: &mut [f32], v: &mut [f32], grad: impl Fn(usize) -> f32) {
+        let n = p.len();
+        let (m, v) = (&mut m[..n], &mut v[..n]);
+        let AdamStep { b1, b2, step, eps } = *self;
+        for k in 0..n {
+            let gk = grad(k);
+            m[k] = b1 * m[k] + (1.0 - b1) * gk;
+            v[k] = b2 * v[k] + (1.0 - b2) * gk * gk;
+            p[k] -= step * m[k] / (v[k].sqrt() + eps);
         }
     }
 }
@@ -570,6 +612,32 @@ mod tests {
         assert!(last < 0.05 * first.unwrap(), "{first:?} -> {last}");
         assert_eq!(adam.steps(), 400);
         assert!(net.is_finite());
+    }
+
+    #[test]
+    fn a_step_applied_in_parts_with_summed_gradients_equals_the_whole_step() {
+        let (g0, g1) = (Mlp::new_seeded(7), Mlp::new_seeded(8));
+        let mut sum = g0.clone();
+        sum.add_assign(&g1);
+        let (mut whole, mut parts) = (Mlp::new_seeded(3), Mlp::new_seeded(3));
+        let (mut a, mut b) = (Adam::new(1e-2), Adam::new(1e-2));
+        for _ in 0..3 {
+            a.step(&mut whole, &sum);
+            let step = b.next_step();
+            let (m, v) = b.moments_mut();
+            // the slices in reverse order, each with the gradients summed on the fly
+            let layers = slices_mut(&mut parts)
+                .into_iter()
+                .zip(slices_mut(m))
+                .zip(slices_mut(v))
+                .zip(slices(&g0).into_iter().zip(slices(&g1)));
+            for (((p, m), v), (x, y)) in layers.rev() {
+                step.apply(p, m, v, |k| x[k] + y[k]);
+            }
+        }
+        assert_eq!(whole, parts);
+        assert_ne!(whole, Mlp::new_seeded(3));
+        assert_eq!(b.steps(), 3);
     }
 
     #[test]

@@ -9,17 +9,20 @@
 //!    loss on its 32 of the 64 transitions drawn last round (targets from the target
 //!    network, the online network picking the next action), and steps each of its
 //!    environments once with the online network, epsilon-greedy;
-//! 2. phase B, on thread 0 alone: the two half gradients are added (in half order), Adam
-//!    steps, the target network is copied every `target_update` updates, the rounds's
-//!    transitions enter the replay ring (environment order), finished episodes are
-//!    recorded and replaced, and the next minibatch is drawn.
+//! 2. phase B: Adam steps on the sum of the two half gradients (added in half order, as
+//!    they are read), the second thread taking layer 2's weights (4,096 of the 6,341
+//!    parameters) while thread 0 steps the other layers and files the round's transitions
+//!    into the replay ring (environment order); then, on thread 0 alone, the target network
+//!    is copied every `target_update` updates, finished episodes are recorded and
+//!    replaced, and the next minibatch is drawn.
 //!
 //! So `envs` environment steps make one update of 64 (with `update_every` 1), and the
 //! result does not depend on the thread count or on timing: the same seed gives the same
-//! network, bit for bit (`--threads 1` computes the same thing on one core). The second
+//! network, bit for bit (`--threads 1` computes the same thing on one core): every
+//! parameter's Adam update depends on its own gradient and moments alone. The second
 //! thread lives for the whole run: the half it works on and a handle to the shared
-//! networks and replay go to it and come back every round (moves, no copies), so phase B
-//! owns everything again.
+//! networks and replay go to it and come back every round, and so do the boxes of layer 2
+//! (moves, no copies), so phase B owns everything again.
 //!
 //! An environment's transitions carry *n-step returns*: from the observation at step t,
 //! the discounted rewards of steps t..t+n and the observation at t+n, whose value is
@@ -30,8 +33,8 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 
-use floe_policy::mlp::Mlp;
-use floe_policy::train::{Adam, BATCH, Loss, Workspace, td_grad};
+use floe_policy::mlp::{HiddenWeights, Mlp};
+use floe_policy::train::{Adam, AdamStep, BATCH, Loss, Workspace, slices, slices_mut, td_grad};
 use serde_json::{Map, Value, json};
 use sim::env::Env;
 use sim::episode::Outcome;
@@ -322,25 +325,138 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
     }
 }
 
-/// Phase A's second thread: it gets a half and the shared state, works, and gives the
-/// half back (dropping its handle on the shared state first, so that phase B owns it).
+/// Adam's step on layer 2's weights (4,096 of the 6,341 parameters), which the second thread
+/// takes in phase B while thread 0 steps the other layers and files the round's transitions.
+/// Its boxes trade places with the networks' own (pointer swaps, nothing is copied):
+/// [`Layer2::exchange`] before the hand-over and again after it.
+struct Layer2 {
+    step: Option<AdamStep>,
+    weights: Box<HiddenWeights>,
+    m: Box<HiddenWeights>,
+    v: Box<HiddenWeights>,
+    grads: [Box<HiddenWeights>; HALVES],
+}
+
+impl Layer2 {
+    fn new() -> Self {
+        let zeros = || Box::new(HiddenWeights::zeros());
+        Self {
+            step: None,
+            weights: zeros(),
+            m: zeros(),
+            v: zeros(),
+            grads: [zeros(), zeros()],
+        }
+    }
+
+    /// Swaps layer 2 of the online network, of Adam's moments and of the halves' gradients
+    /// with the job's boxes.
+    fn exchange(&mut self, online: &mut Mlp, adam: &mut Adam, halves: &mut [Box<Half>; HALVES]) {
+        let (m, v) = adam.moments_mut();
+        std::mem::swap(&mut self.weights, &mut online.w2);
+        std::mem::swap(&mut self.m, &mut m.w2);
+        std::mem::swap(&mut self.v, &mut v.w2);
+        for (mine, half) in self.grads.iter_mut().zip(halves) {
+            std::mem::swap(mine, &mut half.grads.w2);
+        }
+    }
+
+    fn apply(&mut self) {
+        if let Some(step) = self.step.take() {
+            let [g0, g1] = &self.grads;
+            let (p, m, v) = (&mut self.weights, &mut self.m, &mut self.v);
+            apply_summed(
+                step,
+                p.as_mut_slice(),
+                m.as_mut_slice(),
+                v.as_mut_slice(),
+                g0.as_slice(),
+                g1.as_slice(),
+            );
+        }
+    }
+}
+
+/// Where layer 2's weights are among [`slices`].
+const LAYER2_SLICE: usize = 2;
+
+/// Adam's `step` on parameters `p` with the gradient `g0 + g1` (the halves' sum, in half
+/// order: the same numbers as summing into a buffer first).
+fn apply_summed(
+    step: AdamStep,
+    p: &mut [f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    g0: &[f32],
+    g1: &[f32],
+) {
+    let n = p.len();
+    let (g0, g1) = (&g0[..n], &g1[..n]);
+    step.apply(p, m, v, |k| g0[k] + g1[k]);
+}
+
+/// Adam's `step` on every layer of `online` but, with `skip_layer2`, layer 2's weights.
+fn adam_layers(
+    step: AdamStep,
+    online: &mut Mlp,
+    adam: &mut Adam,
+    grads: [&Mlp; HALVES],
+    skip_layer2: bool,
+) {
+    let (m, v) = adam.moments_mut();
+    let layers = slices_mut(online)
+        .into_iter()
+        .zip(slices_mut(m))
+        .zip(slices_mut(v))
+        .zip(slices(grads[0]).into_iter().zip(slices(grads[1])));
+    for (i, (((p, m), v), (g0, g1))) in layers.enumerate() {
+        if !(skip_layer2 && i == LAYER2_SLICE) {
+            apply_summed(step, p, m, v, g0, g1);
+        }
+    }
+}
+
+/// What the second thread is given: a half for phase A (with a handle on the shared state),
+/// or layer 2's share of phase B.
+enum Job {
+    PhaseA(Box<Half>, Arc<Shared>),
+    Layer2(Box<Layer2>),
+}
+
+/// What the second thread gives back (having dropped its handle on the shared state, so
+/// that phase B owns it).
+enum Done {
+    PhaseA(Box<Half>),
+    Layer2(Box<Layer2>),
+}
+
+/// The second thread: phase A's half 1, and layer 2 of Adam's step in phase B.
 struct Worker {
-    to: Option<SyncSender<(Box<Half>, Arc<Shared>)>>,
-    from: Receiver<Box<Half>>,
+    to: Option<SyncSender<Job>>,
+    from: Receiver<Done>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl Worker {
     fn spawn(cfg: DqnConfig) -> Self {
-        let (to, inbox) = sync_channel::<(Box<Half>, Arc<Shared>)>(1);
-        let (outbox, from) = sync_channel::<Box<Half>>(1);
+        let (to, inbox) = sync_channel::<Job>(1);
+        let (outbox, from) = sync_channel::<Done>(1);
         let thread = std::thread::Builder::new()
-            .name("dqn-phase-a".into())
+            .name("dqn-worker".into())
             .spawn(move || {
-                while let Ok((mut half, shared)) = recv_spinning(&inbox) {
-                    phase_a(&cfg, &shared, &mut half);
-                    drop(shared);
-                    if outbox.send(half).is_err() {
+                while let Ok(job) = recv_spinning(&inbox) {
+                    let done = match job {
+                        Job::PhaseA(mut half, shared) => {
+                            phase_a(&cfg, &shared, &mut half);
+                            drop(shared);
+                            Done::PhaseA(half)
+                        }
+                        Job::Layer2(mut layer2) => {
+                            layer2.apply();
+                            Done::Layer2(layer2)
+                        }
+                    };
+                    if outbox.send(done).is_err() {
                         break;
                     }
                 }
@@ -351,6 +467,22 @@ impl Worker {
             from,
             thread,
         }
+    }
+
+    /// Hands `job` over and waits for it to come back (while the caller's `meanwhile`
+    /// runs), or `None` if the thread is gone.
+    fn run<R>(&self, job: Job, meanwhile: impl FnOnce() -> R) -> Option<(Done, R)> {
+        let sent = self.to.as_ref().map(|to| to.send(job));
+        let r = meanwhile();
+        match (sent, recv_spinning(&self.from)) {
+            (Some(Ok(())), Ok(done)) => Some((done, r)),
+            _ => None,
+        }
+    }
+
+    /// Whether the thread was started.
+    fn is_running(&self) -> bool {
+        self.thread.is_some()
     }
 }
 
@@ -383,6 +515,29 @@ impl Drop for Worker {
     }
 }
 
+/// Thread 0's first part of phase B: Adam's `step` (if any) on the online network, but layer
+/// 2's weights with `skip_layer2` (the second thread has them), and the round's transitions
+/// into the replay ring (environment order), which needs no network.
+fn step_and_file(
+    step: Option<AdamStep>,
+    shared: &mut Shared,
+    adam: &mut Adam,
+    halves: &mut [Box<Half>; HALVES],
+    skip_layer2: bool,
+) {
+    if let Some(step) = step {
+        let grads = [&halves[0].grads, &halves[1].grads];
+        adam_layers(step, &mut shared.online, adam, grads, skip_layer2);
+    }
+    for slot in halves.iter_mut().flat_map(|h| h.slots.iter_mut()) {
+        if slot.stepped {
+            for t in slot.out.drain(..) {
+                shared.replay.push(t);
+            }
+        }
+    }
+}
+
 /// The network validated and shipped: the weights' moving average with `average > 0`,
 /// else the online network.
 fn shipped<'a>(cfg: &DqnConfig, averaged: &'a Mlp, online: &'a Mlp) -> &'a Mlp {
@@ -395,13 +550,14 @@ pub struct Dqn<'c> {
     cfg: &'c DqnConfig,
     shared: Arc<Shared>,
     adam: Adam,
-    gsum: Mlp,
     /// The moving average of the online network (with `average > 0`).
     averaged: Mlp,
     updates: u64,
     halves: [Box<Half>; HALVES],
     /// Stands in for half 1 while the worker has it (allocated once).
     placeholder: Option<Box<Half>>,
+    /// Layer 2's share of Adam's step, for the worker (allocated once).
+    layer2: Option<Box<Layer2>>,
     worker: Option<Worker>,
     batch_rng: SplitMix64,
     loss_ema: f32,
@@ -423,11 +579,11 @@ impl<'c> Dqn<'c> {
                 has_batch: false,
             }),
             adam: Adam::new(cfg.learning_rate),
-            gsum: Mlp::zeros(),
             averaged,
             updates: 0,
             halves: [Box::new(Half::new(0)), Box::new(Half::new(1))],
             placeholder: (cfg.threads >= 2).then(|| Box::new(Half::new(1))),
+            layer2: (cfg.threads >= 2).then(|| Box::new(Layer2::new())),
             worker: (cfg.threads >= 2).then(|| Worker::spawn(cfg.clone())),
             batch_rng: SplitMix64::seed_from_u64(mix(cfg.schedule.seed, 0xBA7C)),
             loss_ema: 0.0,
@@ -487,12 +643,13 @@ impl Algorithm for Dqn<'_> {
         let cfg = self.cfg;
         let [h0, h1] = &mut self.halves;
         match (&self.worker, self.placeholder.take()) {
-            (Some(w), Some(stand_in)) if w.thread.is_some() => {
+            (Some(w), Some(stand_in)) if w.is_running() => {
                 let sent = std::mem::replace(h1, stand_in);
-                let to = w.to.as_ref().map(|to| to.send((sent, self.shared.clone())));
-                phase_a(cfg, &self.shared, h0);
-                match (to, recv_spinning(&w.from)) {
-                    (Some(Ok(())), Ok(back)) => {
+                let shared = &self.shared;
+                match w.run(Job::PhaseA(sent, shared.clone()), || {
+                    phase_a(cfg, shared, h0)
+                }) {
+                    Some((Done::PhaseA(back), ())) => {
                         self.placeholder = Some(std::mem::replace(h1, back));
                     }
                     // The worker is gone (it panicked): nothing sensible is left to do.
@@ -507,17 +664,35 @@ impl Algorithm for Dqn<'_> {
         }
     }
 
-    /// Phase B.
+    /// Phase B: layer 2 of Adam's step on the second thread with `threads: 2`.
     fn update(&mut self, session: &mut Session<'_, Mlp>) {
         let cfg = self.cfg;
-        if self.halves.iter().all(|h| h.has_grad) {
-            self.gsum.copy_from(&self.halves[0].grads);
-            self.gsum.add_assign(&self.halves[1].grads);
-            let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the networks");
-            if cfg.lr_final != 1.0 {
-                self.adam.lr = cfg.learning_rate_at(session.episodes_done());
+        let updating = self.halves.iter().all(|h| h.has_grad);
+        if updating && cfg.lr_final != 1.0 {
+            self.adam.lr = cfg.learning_rate_at(session.episodes_done());
+        }
+        let step = updating.then(|| self.adam.next_step());
+        let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the networks");
+        let worker = self.worker.as_ref().filter(|w| w.is_running());
+        match (step, worker, self.layer2.take()) {
+            (Some(step), Some(w), Some(mut job)) => {
+                job.step = Some(step);
+                job.exchange(&mut shared.online, &mut self.adam, &mut self.halves);
+                let (adam, halves) = (&mut self.adam, &mut self.halves);
+                let thread0 = || step_and_file(Some(step), shared, adam, halves, true);
+                let Some((Done::Layer2(back), ())) = w.run(Job::Layer2(job), thread0) else {
+                    panic!("the DQN's second thread stopped");
+                };
+                job = back;
+                job.exchange(&mut shared.online, &mut self.adam, &mut self.halves);
+                self.layer2 = Some(job);
             }
-            self.adam.step(&mut shared.online, &self.gsum);
+            (step, _, job) => {
+                self.layer2 = job;
+                step_and_file(step, shared, &mut self.adam, &mut self.halves, false);
+            }
+        }
+        if updating {
             self.updates += 1;
             if self.updates.is_multiple_of(cfg.target_update.max(1)) {
                 shared.target.copy_from(&shared.online);
@@ -539,10 +714,6 @@ impl Algorithm for Dqn<'_> {
             }
             slot.stepped = false;
             session.count_steps(1);
-            let shared = Arc::get_mut(&mut self.shared).expect("phase B owns the replay");
-            for t in slot.out.drain(..) {
-                shared.replay.push(t);
-            }
             if let Some(outcome) = slot.finished {
                 let extra = format!("  loss {:.4}  updates {}", self.loss_ema, self.updates);
                 let finished = Finished {
@@ -647,6 +818,13 @@ mod tests {
         );
         c.lr_final = 1.0;
         assert_eq!(c.learning_rate_at(700), 1e-3);
+    }
+
+    #[test]
+    fn layer2_is_the_slice_the_second_thread_steps() {
+        let net = Mlp::new_seeded(1);
+        assert_eq!(slices(&net)[LAYER2_SLICE].as_ptr(), net.w2.as_ptr());
+        assert_eq!(slices(&net)[LAYER2_SLICE].len(), HiddenWeights::zeros().len());
     }
 
     #[test]
