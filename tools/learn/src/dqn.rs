@@ -116,7 +116,7 @@ impl Default for DqnConfig {
             shaping: Shaping::Geodesic,
             update_every: 1,
             envs: 16,
-            n_step: 3,
+            n_step: 5,
             lr_final: 0.1,
             average: 0.0,
         }

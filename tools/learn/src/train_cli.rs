@@ -367,7 +367,7 @@ mod tests {
             (dqn.eps_decay(), dqn.validate_every(), dqn.validate_from()),
             (0.998, 500, 4000)
         );
-        assert_eq!((dqn.envs, dqn.n_step, dqn.lr_final), (16, 3, 0.1));
+        assert_eq!((dqn.envs, dqn.n_step, dqn.lr_final), (16, 5, 0.1));
         assert_eq!(parse(&[]).out_path(), PathBuf::from("dqn.floepol"));
         let ql = Args::parse_from(["floe-train", "--algo", "ql"]);
         assert_eq!((ql.episodes().unwrap(), ql.algo_name()), (20_000, "ql"));
