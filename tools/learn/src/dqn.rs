@@ -824,7 +824,10 @@ mod tests {
     fn layer2_is_the_slice_the_second_thread_steps() {
         let net = Mlp::new_seeded(1);
         assert_eq!(slices(&net)[LAYER2_SLICE].as_ptr(), net.w2.as_ptr());
-        assert_eq!(slices(&net)[LAYER2_SLICE].len(), HiddenWeights::zeros().len());
+        assert_eq!(
+            slices(&net)[LAYER2_SLICE].len(),
+            HiddenWeights::zeros().len()
+        );
     }
 
     #[test]
