@@ -112,8 +112,8 @@ pub fn floe_config(domain: Option<&str>) -> Result<Config, ConfigError> {
 ///
 /// iceoryx2 lets one thread per process remove dead nodes at a time (a process-wide flag, not a
 /// per-node lock), so a sweep that does not wait reports a node as failed whenever any other
-/// thread of the process happens to be removing any dead node, even in another domain. Removing
-/// one node takes well under a millisecond; the wait only ever happens at start-up or on request.
+/// thread of the process happens to be removing any dead node, even in another domain. iceoryx2
+/// polls every millisecond while it waits; sweeps run at start-up or on request, never in a tick.
 pub const CLEANUP_WAIT: Duration = Duration::from_millis(250);
 
 /// What a sweep for dead nodes did.
@@ -121,8 +121,8 @@ pub const CLEANUP_WAIT: Duration = Duration::from_millis(250);
 pub struct DeadNodeCleanup {
     /// Dead nodes whose resources were removed.
     pub cleaned: u64,
-    /// Dead nodes that could not be removed (no permission, or another process still at it after
-    /// [`CLEANUP_WAIT`]).
+    /// Dead nodes that could not be removed (no permission, or another thread or process still
+    /// at it after [`CLEANUP_WAIT`]).
     pub failed: u64,
 }
 
