@@ -15,6 +15,9 @@
 //! 2. Only records that passed go to the `mcap` crate's streaming [`LinearReader`], with the
 //!    same length limit: it decompresses each chunk into at most that many bytes and checks
 //!    the chunk's CRC before any message of it is taken.
+//! 3. A channel record's length prefixes (topic, message encoding, metadata) must fit the
+//!    record before `mcap` parses it: its parser reserves whatever a prefix claims (a damaged
+//!    one inside an uncompressed chunk asked for 2.9 GB).
 //!
 //! Reading stops at the first record that fails, keeping every message before it; the
 //! [`Recording`] says where ([`Stopped`]: byte offset of the record, messages read before it,
@@ -121,6 +124,9 @@ pub enum ReadProblem {
     /// A chunk's header does not fit its record.
     #[error("a chunk's header is inconsistent: {0}")]
     BadChunkHeader(&'static str),
+    /// A channel record's length prefixes do not fit it.
+    #[error("a channel record is inconsistent: {0}")]
+    BadChannel(&'static str),
     /// A chunk claims to decompress to more than [`MAX_RECORD_BYTES`].
     #[error("a chunk claims {claimed} uncompressed bytes, more than the {limit} accepted")]
     ChunkTooLarge {
@@ -265,6 +271,42 @@ fn frame(bytes: &[u8]) -> (Vec<Framed>, Option<(u64, ReadProblem)>) {
     }
 }
 
+/// Walks a channel record's length-prefixed fields (after the id and schema id: the topic,
+/// the message encoding, and the metadata map's byte length with its keys and values) before
+/// `mcap` parses it: its parser reserves whatever a prefix claims, so a damaged prefix would
+/// ask for gigabytes.
+fn check_channel(data: &[u8]) -> Result<(), ReadProblem> {
+    const PAST: ReadProblem = ReadProblem::BadChannel("a length runs past the record");
+    // the length at `*pos`, which must end by `end`, with `*pos` moved past the prefix
+    let length = |pos: &mut usize, end: usize| -> Result<usize, ReadProblem> {
+        let b = data
+            .get(*pos..*pos + 4)
+            .filter(|_| *pos + 4 <= end)
+            .ok_or(PAST)?;
+        let len = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        *pos += 4;
+        if len > end - *pos {
+            return Err(PAST);
+        }
+        Ok(len)
+    };
+    let end = data.len();
+    let mut pos = 4;
+    for _ in 0..2 {
+        let len = length(&mut pos, end)?;
+        pos += len;
+    }
+    let map_len = length(&mut pos, end)?;
+    let map_end = pos + map_len;
+    while pos < map_end {
+        for _ in 0..2 {
+            let len = length(&mut pos, map_end)?;
+            pos += len;
+        }
+    }
+    Ok(())
+}
+
 fn u64_at(b: &[u8], at: usize) -> u64 {
     let mut a = [0; 8];
     a.copy_from_slice(&b[at..at + 8]);
@@ -373,43 +415,53 @@ pub fn read_recording(bytes: &[u8], wanted: &[Topic]) -> Result<Recording, ReadE
                 if opcode != op::CHANNEL && opcode != op::MESSAGE {
                     continue;
                 }
-                match mcap::parse_record(opcode, data) {
-                    Ok(Record::Channel(c)) => {
-                        channels.insert(
-                            c.id,
-                            ChannelInfo {
-                                topic: if c.message_encoding == MESSAGE_ENCODING {
-                                    channel_topic(&c.metadata)
-                                } else {
-                                    Err(format!(
-                                        "message encoding {:?}, not json",
-                                        c.message_encoding
-                                    ))
+                let checked = match opcode {
+                    op::CHANNEL => check_channel(data),
+                    _ => Ok(()),
+                };
+                if let Err(problem) = checked {
+                    problem
+                } else {
+                    match mcap::parse_record(opcode, data) {
+                        Ok(Record::Channel(c)) => {
+                            channels.insert(
+                                c.id,
+                                ChannelInfo {
+                                    topic: if c.message_encoding == MESSAGE_ENCODING {
+                                        channel_topic(&c.metadata)
+                                    } else {
+                                        Err(format!(
+                                            "message encoding {:?}, not json",
+                                            c.message_encoding
+                                        ))
+                                    },
+                                    name: c.topic,
                                 },
-                                name: c.topic,
-                            },
-                        );
-                        continue;
-                    }
-                    Ok(Record::Message { header, data }) => {
-                        seen += 1;
-                        match channels.get(&header.channel_id).map(|c| &c.topic) {
-                            None => *unknown_channels.entry(header.channel_id).or_default() += 1,
-                            Some(Ok(Some(topic)))
-                                if wanted.is_empty() || wanted.contains(topic) =>
-                            {
-                                messages.push(RecordedMessage {
-                                    log_time: header.log_time,
-                                    topic: *topic,
-                                    data: data.into_owned(),
-                                });
-                            }
-                            Some(_) => {}
+                            );
+                            continue;
                         }
-                        continue;
+                        Ok(Record::Message { header, data }) => {
+                            seen += 1;
+                            match channels.get(&header.channel_id).map(|c| &c.topic) {
+                                None => {
+                                    *unknown_channels.entry(header.channel_id).or_default() += 1
+                                }
+                                Some(Ok(Some(topic)))
+                                    if wanted.is_empty() || wanted.contains(topic) =>
+                                {
+                                    messages.push(RecordedMessage {
+                                        log_time: header.log_time,
+                                        topic: *topic,
+                                        data: data.into_owned(),
+                                    });
+                                }
+                                Some(_) => {}
+                            }
+                            continue;
+                        }
+                        Ok(_) => continue,
+                        Err(e) => ReadProblem::Mcap(e),
                     }
-                    Ok(_) => continue,
-                    Err(e) => ReadProblem::Mcap(e),
                 }
             }
             Err(e) => ReadProblem::Mcap(e),

@@ -205,3 +205,17 @@ fn a_recording_cut_short_is_read_up_to_the_cut() {
     assert!(expected > 0);
     assert_eq!(read.messages.len() as u64, expected);
 }
+
+/// A case the property above once found: 24 zero bytes inserted into the uncompressed file.
+#[test]
+fn zeros_inserted_into_an_uncompressed_chunk_allocate_little() {
+    let originals = originals();
+    let original = read_recording(&originals[2], &[]).unwrap().messages;
+    let mut bytes = originals[2].clone();
+    Mutation::Insert {
+        at: 0.6058583606409231,
+        bytes: vec![0; 24],
+    }
+    .apply(&mut bytes);
+    read_checked(&bytes, &original);
+}
