@@ -307,6 +307,14 @@ fn check_channel(data: &[u8]) -> Result<(), ReadProblem> {
     Ok(())
 }
 
+/// `mcap::parse_record` on a record of the data section, after [`check_channel`] on a channel.
+fn parse_checked(opcode: u8, data: &[u8]) -> Result<Record<'_>, ReadProblem> {
+    if opcode == op::CHANNEL {
+        check_channel(data)?;
+    }
+    mcap::parse_record(opcode, data).map_err(ReadProblem::Mcap)
+}
+
 fn u64_at(b: &[u8], at: usize) -> u64 {
     let mut a = [0; 8];
     a.copy_from_slice(&b[at..at + 8]);
@@ -415,53 +423,43 @@ pub fn read_recording(bytes: &[u8], wanted: &[Topic]) -> Result<Recording, ReadE
                 if opcode != op::CHANNEL && opcode != op::MESSAGE {
                     continue;
                 }
-                let checked = match opcode {
-                    op::CHANNEL => check_channel(data),
-                    _ => Ok(()),
-                };
-                if let Err(problem) = checked {
-                    problem
-                } else {
-                    match mcap::parse_record(opcode, data) {
-                        Ok(Record::Channel(c)) => {
-                            channels.insert(
-                                c.id,
-                                ChannelInfo {
-                                    topic: if c.message_encoding == MESSAGE_ENCODING {
-                                        channel_topic(&c.metadata)
-                                    } else {
-                                        Err(format!(
-                                            "message encoding {:?}, not json",
-                                            c.message_encoding
-                                        ))
-                                    },
-                                    name: c.topic,
+                match parse_checked(opcode, data) {
+                    Ok(Record::Channel(c)) => {
+                        channels.insert(
+                            c.id,
+                            ChannelInfo {
+                                topic: if c.message_encoding == MESSAGE_ENCODING {
+                                    channel_topic(&c.metadata)
+                                } else {
+                                    Err(format!(
+                                        "message encoding {:?}, not json",
+                                        c.message_encoding
+                                    ))
                                 },
-                            );
-                            continue;
-                        }
-                        Ok(Record::Message { header, data }) => {
-                            seen += 1;
-                            match channels.get(&header.channel_id).map(|c| &c.topic) {
-                                None => {
-                                    *unknown_channels.entry(header.channel_id).or_default() += 1
-                                }
-                                Some(Ok(Some(topic)))
-                                    if wanted.is_empty() || wanted.contains(topic) =>
-                                {
-                                    messages.push(RecordedMessage {
-                                        log_time: header.log_time,
-                                        topic: *topic,
-                                        data: data.into_owned(),
-                                    });
-                                }
-                                Some(_) => {}
-                            }
-                            continue;
-                        }
-                        Ok(_) => continue,
-                        Err(e) => ReadProblem::Mcap(e),
+                                name: c.topic,
+                            },
+                        );
+                        continue;
                     }
+                    Ok(Record::Message { header, data }) => {
+                        seen += 1;
+                        match channels.get(&header.channel_id).map(|c| &c.topic) {
+                            None => *unknown_channels.entry(header.channel_id).or_default() += 1,
+                            Some(Ok(Some(topic)))
+                                if wanted.is_empty() || wanted.contains(topic) =>
+                            {
+                                messages.push(RecordedMessage {
+                                    log_time: header.log_time,
+                                    topic: *topic,
+                                    data: data.into_owned(),
+                                });
+                            }
+                            Some(_) => {}
+                        }
+                        continue;
+                    }
+                    Ok(_) => continue,
+                    Err(problem) => problem,
                 }
             }
             Err(e) => ReadProblem::Mcap(e),
