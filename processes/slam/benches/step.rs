@@ -3,7 +3,7 @@
 //! Run: `cargo bench -p floe-slam --bench step`.
 
 use divan::{Bencher, black_box};
-use floe_slam::{Slam, SlamConfig};
+use floe_slam::{ScrollingGrid, Slam, SlamConfig};
 use shared_types::OccupancyGrid;
 use sim::geometry::Pose2;
 use sim::lidar::SCAN_BEAMS;
@@ -67,6 +67,28 @@ fn step_near(bencher: Bencher) {
             let (scan, pose) = &ticks[k];
             slam.borrow_mut()
                 .step_near(black_box(scan), black_box(*pose))
+        });
+}
+
+/// The grid's part of `step_near` alone: the hits, the polar sweep near the robot and the
+/// far traversals set up (`ScrollingGrid::integrate_scan_near`); the far cells are traced
+/// untimed.
+#[divan::bench]
+fn integrate_near(bencher: Bencher) {
+    let (s, ticks) = recorded();
+    let params = *slam(&s).grid().params();
+    let grid = std::cell::RefCell::new(ScrollingGrid::new(params, s.start.x, s.start.y));
+    let mut k = 0;
+    bencher
+        .with_inputs(|| {
+            grid.borrow_mut().finish_scan();
+            k = (k + 1) % ticks.len();
+            k
+        })
+        .bench_local_values(|k| {
+            let (scan, pose) = &ticks[k];
+            grid.borrow_mut()
+                .integrate_scan_near(black_box(scan), black_box(*pose), &s.lidar)
         });
 }
 

@@ -11,18 +11,27 @@
 //!   its world position exactly.
 //! - **Cells** hold log-odds in `i8` units of `1 / LOG_ODDS_SCALE` nats: `0` unknown, `> 0`
 //!   occupied, `< 0` free, clamped to `[LogOdds::min, LogOdds::max]`; see [`probability`].
-//! - **Updates** ([`ScrollingGrid::integrate_scan`]): every beam is traced cell by cell
-//!   (Amanatides-Woo DDA, exact for the robot's sub-cell position) from the robot's cell. A
-//!   finite hit in `[range_min, range_max)` marks the cells before it free and its own cell
-//!   occupied. A no-return (`+inf`, or anything `>= range_max`) marks free only the first
-//!   `no_return_free_m` metres (default 4 m: far, grazing rays are the least reliable) and
-//!   nothing occupied. NaN, negative and below-`range_min` readings are skipped: nothing is
-//!   learned from them. Each cell is updated at most once per scan and a hit wins over a
-//!   pass-through (OctoMap's rule), so the many beams that cross the cells next to the robot
-//!   count as one observation, and a grazing beam never erodes the wall another beam hit.
-//!   The beams are traced eight at a time, side by side (vector lanes); the cells are the
-//!   same as one beam at a time, and so is the grid, bit for bit (the order of the free
-//!   updates does not matter).
+//! - **Updates** ([`ScrollingGrid::integrate_scan`]): a finite hit in `[range_min,
+//!   range_max)` marks its own cell occupied and the cells before it free. A no-return
+//!   (`+inf`, or anything `>= range_max`) marks free only the first `no_return_free_m` metres
+//!   (default 4 m: far, grazing rays are the least reliable) and nothing occupied. NaN,
+//!   negative and below-`range_min` readings are skipped: nothing is learned from them. Each
+//!   cell is updated at most once per scan and a hit wins over a pass-through (OctoMap's
+//!   rule), so the many beams that cross the cells next to the robot count as one
+//!   observation, and a grazing beam never erodes the wall another beam hit.
+//! - **Near the robot, a polar sweep** (within [`GridParams::near_radius_m`], 1.27 m in
+//!   SLAM-lite): each cell takes the beam nearest its bearing from the sensor, and is free
+//!   when that beam reaches at least half a cell past the cell's centre. There the 360 beams
+//!   are at most 2.2 cm apart, less than half a cell, so nearly every cell is crossed by
+//!   several of them: one bearing per cell (about 2,200 cells) replaces the many traversals'
+//!   steps. The map is the traversals' but for cells a beam only clips at an obstacle's edge:
+//!   on a drive through paper-case1, of 536,197 known cells within 1.25 m of the robot after
+//!   each of 300 scans, 25 differ in class (free, unknown, occupied) from a map traced beam
+//!   by beam, and no occupied cell of it reads otherwise.
+//! - **Beyond it, the beams are traced** cell by cell (Amanatides-Woo DDA, exact for the
+//!   robot's sub-cell position) from where they leave the disk, eight at a time side by side
+//!   (vector lanes); the cells are the same as one beam at a time, and so is the grid, bit
+//!   for bit (the order of the free updates does not matter).
 //!
 //! ```
 //! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
@@ -40,9 +49,11 @@
 //! assert!((probability(0) - 0.5).abs() < 1e-6);
 //! ```
 
+use std::f32::consts::{FRAC_PI_2, PI};
+
 use shared_types::{GRID_CELLS, GRID_H, GRID_W, OccupancyGrid};
 use sim::geometry::Pose2;
-use sim::lidar::{LidarParams, SCAN_BEAMS, beam_directions};
+use sim::lidar::{ANGLE_INCREMENT, ANGLE_MIN, LidarParams, SCAN_BEAMS, beam_directions};
 
 /// Default cell edge, metres (a 12.8 m x 12.8 m window: the paper's 12 m world fits).
 pub const DEFAULT_RESOLUTION_M: f32 = 0.05;
@@ -62,6 +73,11 @@ pub const DEFAULT_L_MAX: i8 = 60;
 
 /// Default length of the free ray a no-return clears, metres.
 pub const DEFAULT_NO_RETURN_FREE_M: f32 = 4.0;
+
+/// Default radius of the polar sweep, metres: where the 360 beams are at most half a
+/// 0.05 m cell apart (1.43 m), so that every cell the beams cross is a cell a beam's
+/// bearing points into.
+pub const DEFAULT_NEAR_RADIUS_M: f32 = 1.25;
 
 /// The grid re-centres when the robot's cell is more than this many cells from the centre
 /// cell along x or y (a quarter of the grid: 3.2 m at 0.05 m).
@@ -107,6 +123,11 @@ pub struct GridParams {
     pub log_odds: LogOdds,
     /// How far a no-return clears, metres (also capped at the sensor's `range_max`).
     pub no_return_free_m: f32,
+    /// Within this distance of the robot the free cells are found by the polar sweep, cell
+    /// by cell, instead of by tracing the beams (see the module doc), metres. SLAM-lite sets
+    /// it to the labels' reach plus two cells, so that [`ScrollingGrid::integrate_scan_near`]
+    /// leaves every cell the labels read final.
+    pub near_radius_m: f32,
 }
 
 impl Default for GridParams {
@@ -115,6 +136,7 @@ impl Default for GridParams {
             resolution_m: DEFAULT_RESOLUTION_M,
             log_odds: LogOdds::default(),
             no_return_free_m: DEFAULT_NO_RETURN_FREE_M,
+            near_radius_m: DEFAULT_NEAR_RADIUS_M,
         }
     }
 }
@@ -144,12 +166,27 @@ pub struct ScrollingGrid {
     origin: (i64, i64),
     /// Beam unit vectors in the robot frame.
     directions: [(f32, f32); SCAN_BEAMS],
-    /// Free-space traversals [`ScrollingGrid::integrate_scan_near`] paused at its radius, for
-    /// [`ScrollingGrid::finish_scan`]: the first `pending` entries.
-    paused: Box<[Dda; SCAN_BEAMS]>,
-    pending: usize,
-    /// The free update of the scan being integrated.
-    free_update: FreeUpdate,
+    /// What [`ScrollingGrid::finish_scan`] still has to trace of the scan being integrated.
+    far: Box<FarPart>,
+    /// A scan's far part is still to be traced.
+    pending: bool,
+}
+
+/// The part of a scan beyond [`GridParams::near_radius_m`], kept by
+/// [`ScrollingGrid::integrate_scan_near`] for [`ScrollingGrid::finish_scan`]: the beams are
+/// traced from where they leave the disk, after the trajectory values are sent.
+#[derive(Debug, Clone, Copy)]
+struct FarPart {
+    /// How long beam `i` is, in cells: negative for a no-return (whose end cell is freed too),
+    /// NaN when nothing of it lies beyond the disk.
+    length: [f32; SCAN_BEAMS],
+    /// The sensor, grid-local cell units.
+    sensor: (f32, f32),
+    /// Sine and cosine of the heading.
+    sin_cos: (f32, f32),
+    radius_cells: f32,
+    /// The free update of the scan.
+    free: FreeUpdate,
 }
 
 impl std::fmt::Debug for ScrollingGrid {
@@ -187,14 +224,19 @@ impl ScrollingGrid {
             }),
             origin: (0, 0),
             directions: beam_directions(),
-            paused: Box::new([Dda::EMPTY; SCAN_BEAMS]),
-            pending: 0,
-            free_update: FreeUpdate {
-                scan: 1,
-                miss: 0,
-                min: 0,
-                max: 0,
-            },
+            far: Box::new(FarPart {
+                length: [f32::NAN; SCAN_BEAMS],
+                sensor: (0.0, 0.0),
+                sin_cos: (0.0, 1.0),
+                radius_cells: 0.0,
+                free: FreeUpdate {
+                    scan: 1,
+                    miss: 0,
+                    min: 0,
+                    max: 0,
+                },
+            }),
+            pending: false,
         };
         g.origin = g.centred_origin(x, y);
         g
@@ -272,7 +314,7 @@ impl ScrollingGrid {
 
     /// Forgets everything and centres on `(x, y)`.
     pub fn reset(&mut self, x: f32, y: f32) {
-        self.pending = 0;
+        self.pending = false;
         self.cells.fill(0);
         self.origin = self.centred_origin(x, y);
     }
@@ -367,18 +409,19 @@ impl ScrollingGrid {
     /// A pose with a non-finite component is ignored (nothing is updated). Never panics and
     /// never allocates, whatever the ranges hold.
     pub fn integrate_scan(&mut self, scan: &[f32; SCAN_BEAMS], pose: Pose2, lidar: &LidarParams) {
-        self.integrate_scan_near(scan, pose, lidar, f32::INFINITY);
+        self.integrate_scan_near(scan, pose, lidar);
         self.finish_scan();
     }
 
-    /// The first part of [`ScrollingGrid::integrate_scan`]: every hit, and the free cells of
-    /// every beam up to `radius_m` from `pose`; the rest of each beam is kept for
-    /// [`ScrollingGrid::finish_scan`]. In between, every cell with a point within
-    /// `radius_m - 2` cells of the robot holds its final value (a beam enters a cell at most
-    /// a cell's diagonal farther than any point of it), so the trajectory values can be read
-    /// and sent before the far cells are done. Both parts together update exactly the cells
-    /// `integrate_scan` does, once each (the order of free updates does not matter: each cell
-    /// is updated at most once per scan, and every hit comes first).
+    /// The first part of [`ScrollingGrid::integrate_scan`]: every hit, and the free cells
+    /// within [`GridParams::near_radius_m`] of `pose` (the polar sweep, see the module doc);
+    /// each beam's traversal beyond the disk is kept for [`ScrollingGrid::finish_scan`]. In
+    /// between, every cell with a point within `near_radius_m - 2` cells of the robot holds
+    /// its final value (a traversal starting on the disk's edge enters no cell whose centre
+    /// is more than a cell's half-diagonal inside it), so the trajectory values can be read
+    /// and sent before the far cells are done. Both parts together are `integrate_scan`: each
+    /// cell is updated at most once per scan, every hit first, and the order of the free
+    /// updates does not matter.
     ///
     /// A scan still pending is finished first. A non-finite pose is ignored.
     pub fn integrate_scan_near(
@@ -386,7 +429,6 @@ impl ScrollingGrid {
         scan: &[f32; SCAN_BEAMS],
         pose: Pose2,
         lidar: &LidarParams,
-        radius_m: f32,
     ) {
         self.finish_scan();
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
@@ -397,11 +439,10 @@ impl ScrollingGrid {
         let (sx, sy) = self.local_coords(pose.x, pose.y);
         let (s, c) = pose.theta.sin_cos();
         let inv_res = 1.0 / self.params.resolution_m;
-        let radius_cells = if radius_m.is_nan() {
-            f32::INFINITY
-        } else {
-            radius_m * inv_res
-        };
+        // at most the grid's diagonal; a NaN radius sweeps nothing (`max` drops the NaN)
+        let radius_cells = (self.params.near_radius_m * inv_res)
+            .max(0.0)
+            .min((W + H) as f32);
         let free_len = self.params.no_return_free_m.min(lidar.range_max).max(0.0);
         let LogOdds {
             hit,
@@ -419,25 +460,28 @@ impl ScrollingGrid {
             }
         };
 
-        // Where beam `i` of length `length` ends, in grid-local cell units.
-        let directions = &self.directions;
-        let end_of = |i: usize, length: f32| {
-            let (lx, ly) = directions[i];
-            let (dx, dy) = (c * lx - s * ly, s * lx + c * ly);
-            (sx + dx * length * inv_res, sy + dy * length * inv_res)
-        };
-
-        // Pass 1: hits. Pass 2: the free cells in front of hits and along no-returns, skipping
-        // every cell already updated in this scan (so a hit wins).
+        // Pass 1: hits. Pass 2: the free cells near the robot, skipping every cell already
+        // updated in this scan (so a hit wins). Pass 3, later: the rest of every beam.
+        // `reach_sq[i]`: how far beam `i` frees cells, squared, in cells (-1: it frees none).
+        let mut reach_sq = [-1.0f32; SCAN_BEAMS];
         for (i, &r) in scan.iter().enumerate() {
-            let Some((length, true)) = classify(r) else {
+            let Some((length, is_hit)) = classify(r) else {
                 continue;
             };
-            let (ex, ey) = end_of(i, length);
-            if let Some(k) = local_index(floor_i32(ex), floor_i32(ey))
-                && self.updated.first_time(k)
-            {
-                self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
+            let reach = if is_hit {
+                let (dx, dy) = rotate(self.directions[i], (s, c));
+                let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
+                if let Some(k) = local_index(floor_i32(ex), floor_i32(ey))
+                    && self.updated.first_time(k)
+                {
+                    self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
+                }
+                length * inv_res - 0.5
+            } else {
+                length * inv_res
+            };
+            if reach >= 0.0 {
+                reach_sq[i] = reach * reach;
             }
         }
         let free = FreeUpdate {
@@ -446,51 +490,75 @@ impl ScrollingGrid {
             min,
             max,
         };
-        let mut n = 0;
-        for (i, &r) in scan.iter().enumerate() {
-            let Some((length, is_hit)) = classify(r) else {
-                continue;
+        sweep_near(
+            &mut self.cells,
+            &mut self.updated,
+            free,
+            (sx, sy, pose.theta),
+            radius_cells,
+            &reach_sq,
+        );
+        let far = &mut *self.far;
+        for (length, &r) in far.length.iter_mut().zip(scan) {
+            *length = match classify(r) {
+                Some((m, is_hit)) if m * inv_res > radius_cells => {
+                    if is_hit {
+                        m * inv_res
+                    } else {
+                        -m * inv_res
+                    }
+                }
+                _ => f32::NAN, // within the disk (swept), or not a measurement
             };
-            let (ex, ey) = end_of(i, length);
-            let mut dda = Dda::new(sx, sy, ex, ey, !is_hit);
-            // the traversal's parameter runs over [0, 1] along the beam's `length * inv_res` cells
-            dda.t_stop = radius_cells / (length * inv_res);
-            self.paused[n] = dda;
-            n += 1;
         }
-        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
-        for block in self.paused[..n].chunks_mut(LANES) {
-            run_lanes(block, |k| free.apply(cells, marks, k));
-        }
-        // keep the traversals that paused at the radius, for `finish_scan`
-        let mut kept = 0;
-        for j in 0..n {
-            if !self.paused[j].done {
-                self.paused[kept] = self.paused[j];
-                kept += 1;
-            }
-        }
-        self.pending = kept;
-        self.free_update = free;
+        (far.sensor, far.sin_cos, far.radius_cells, far.free) =
+            ((sx, sy), (s, c), radius_cells, free);
+        self.pending = true;
     }
 
-    /// The second part of [`ScrollingGrid::integrate_scan_near`]: the free cells beyond its
-    /// radius. Does nothing when nothing is pending. Never allocates.
+    /// The second part of [`ScrollingGrid::integrate_scan`]: the free cells beyond
+    /// [`GridParams::near_radius_m`], beam by beam. Does nothing when nothing is pending.
+    /// Never allocates.
     pub fn finish_scan(&mut self) {
-        let free = self.free_update;
-        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
-        for block in self.paused[..self.pending].chunks_mut(LANES) {
-            for dda in block.iter_mut() {
-                dda.t_stop = f32::INFINITY;
-            }
-            run_lanes(block, |k| free.apply(cells, marks, k));
+        if !self.pending {
+            return;
         }
-        self.pending = 0;
+        self.pending = false;
+        let FarPart {
+            ref length,
+            sensor: (sx, sy),
+            sin_cos: (s, c),
+            radius_cells,
+            free,
+        } = *self.far;
+        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
+        let mut block = [Dda::EMPTY; LANES];
+        let mut n = 0;
+        for (i, &length) in length.iter().enumerate() {
+            if length.is_nan() {
+                continue;
+            }
+            let (dx, dy) = rotate(self.directions[i], (s, c));
+            let (start, end) = (radius_cells, length.abs());
+            block[n] = Dda::new(
+                sx + dx * start,
+                sy + dy * start,
+                sx + dx * end,
+                sy + dy * end,
+                length < 0.0,
+            );
+            n += 1;
+            if n == LANES {
+                run_lanes(&block, |k| free.apply(cells, marks, k));
+                n = 0;
+            }
+        }
+        run_lanes(&block[..n], |k| free.apply(cells, marks, k));
     }
 
     /// Whether part of the last scan is still to be integrated ([`ScrollingGrid::finish_scan`]).
     pub fn scan_pending(&self) -> bool {
-        self.pending > 0
+        self.pending
     }
 
     /// Exports geometry and cells into a (loaned, shared-memory) sample, in place. The header
@@ -501,6 +569,13 @@ impl ScrollingGrid {
         out._pad = 0;
         out.cells.copy_from_slice(&self.cells[..]);
     }
+}
+
+/// A beam's direction in the robot frame turned into the world frame by a heading's sine and
+/// cosine.
+#[inline]
+fn rotate((x, y): (f32, f32), (s, c): (f32, f32)) -> (f32, f32) {
+    (c * x - s * y, s * x + c * y)
 }
 
 /// Index of local cell `(ix, iy)` into the cell array, `None` outside.
@@ -565,11 +640,101 @@ impl FreeUpdate {
     }
 }
 
+/// Pass 2 of a scan, the polar sweep: every cell whose centre lies within `radius_cells + 1`
+/// of the sensor at `(sx, sy, theta)` (grid-local cell units, heading in radians) is freed
+/// when the beam nearest its bearing reaches past its centre (`reach_sq`, squared, in
+/// cells), once per scan (`free` and the marks: a cell a hit marked stays as it is). One
+/// bearing per cell, in place of the many traversals that cross every cell near the robot:
+/// within 1.43 m the beams are less than half a 0.05 m cell apart, so nearly every cell
+/// there is crossed by several of them. The extra cell overlaps the traversals starting on
+/// the radius, so that no cell falls between the two.
+fn sweep_near(
+    cells: &mut [i8; GRID_CELLS],
+    marks: &mut UpdateMarks,
+    free: FreeUpdate,
+    (sx, sy, theta): (f32, f32, f32),
+    radius_cells: f32,
+    reach_sq: &[f32; SCAN_BEAMS],
+) {
+    let r = radius_cells + 1.0;
+    let r_sq = r * r;
+    // beam = (bearing - theta - ANGLE_MIN) / ANGLE_INCREMENT, rounded, modulo the beams
+    let per_rad = 1.0 / ANGLE_INCREMENT;
+    let beams = SCAN_BEAMS as i32;
+    // in [beams, 2 beams): with a bearing of [-pi, pi] the beam is in [beams / 2, 2.5 beams]
+    let offset = ((-theta - ANGLE_MIN) * per_rad).rem_euclid(beams as f32) + beams as f32;
+    let y_first = floor_i32(sy - r).max(0);
+    let y_last = floor_i32(sy + r).min(H as i32 - 1);
+    // per row: the beam of every cell, then the reach of its beam, then the updates; apart,
+    // so that the first and the last loop (arithmetic and selects only) run in vector lanes
+    let mut beam_of = [0i32; W];
+    let mut reach_of = [0f32; W];
+    for iy in y_first..=y_last {
+        let dy = iy as f32 + 0.5 - sy;
+        let half = (r_sq - dy * dy).max(0.0).sqrt();
+        let x_first = floor_i32(sx - half).max(0);
+        let x_last = floor_i32(sx + half).min(W as i32 - 1);
+        if x_first > x_last {
+            continue;
+        }
+        let n = (x_last - x_first + 1) as usize;
+        let dx_first = x_first as f32 + 0.5 - sx;
+        for (j, beam) in beam_of[..n].iter_mut().enumerate() {
+            let dx = dx_first + j as f32;
+            let b = atan2_fast(dy, dx) * per_rad + offset;
+            let b = round_small(b);
+            let b = if b >= 2 * beams { b - beams } else { b };
+            let b = if b >= beams { b - beams } else { b };
+            // outside the disk: a beam index no cell has, which reaches nowhere
+            let inside = dx * dx + dy * dy <= r_sq;
+            *beam = if inside { b } else { beams };
+        }
+        for (reach, &beam) in reach_of[..n].iter_mut().zip(&beam_of[..n]) {
+            *reach = reach_sq.get(beam as usize).copied().unwrap_or(-1.0);
+        }
+        let row = iy as usize * W;
+        let (lo, hi) = (row + x_first as usize, row + x_last as usize + 1);
+        let cells = cells[lo..hi].iter_mut().zip(&mut marks.marks[lo..hi]);
+        for (j, ((cell, mark), &reach)) in cells.zip(&reach_of[..n]).enumerate() {
+            let dx = dx_first + j as f32;
+            let frees = dx * dx + dy * dy < reach;
+            let first = *mark != free.scan;
+            let old = *cell;
+            let new = old.saturating_sub(free.miss).clamp(free.min, free.max);
+            *cell = if frees & first { new } else { old };
+            *mark = if frees { free.scan } else { *mark };
+        }
+    }
+}
+
+/// `v` rounded to the nearest integer (ties to even), for `v` in `[0, 2^22)`: adding 2^23
+/// leaves the integer in the mantissa's low bits. Arithmetic only, unlike `as` (which checks
+/// for NaN and saturates), so that it runs in vector lanes.
+#[inline(always)]
+fn round_small(v: f32) -> i32 {
+    const SHIFT: f32 = 8_388_608.0; // 2^23
+    ((v + SHIFT).to_bits() & 0x007F_FFFF) as i32
+}
+
+/// `atan2(y, x)` within 2e-5 rad (Abramowitz and Stegun's polynomial 4.4.49 for the
+/// arctangent on [0, 1], then the octant), with no libm call and no branch, so that a loop over cells vectorises; the
+/// same arithmetic on every machine. `(0, 0)` gives 0.
+#[inline(always)]
+fn atan2_fast(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let a = ax.min(ay) / ax.max(ay).max(f32::MIN_POSITIVE);
+    let s = a * a;
+    let t =
+        a * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
+    let t = if ay > ax { FRAC_PI_2 - t } else { t };
+    let t = if x < 0.0 { PI - t } else { t };
+    if y < 0.0 { -t } else { t }
+}
+
 /// An Amanatides-Woo traversal of the cells of the segment `(sx, sy) -> (ex, ey)`
 /// (grid-local cell units), in order, from the start cell up to the end cell (included only
 /// if `include_end`), stopping at the grid's edge (the grid is convex, so a ray that left it
-/// never comes back). It can pause and resume ([`run_lanes`]) without changing the cells it
-/// visits.
+/// never comes back).
 #[derive(Debug, Clone, Copy)]
 struct Dda {
     cx: i32,
@@ -583,11 +748,7 @@ struct Dda {
     t_max_x: f32,
     t_max_y: f32,
     include_end: bool,
-    /// The current cell is still to be visited.
-    at_new_cell: bool,
-    /// Where [`run_lanes`] pauses it: no cell entered beyond this parameter.
-    t_stop: f32,
-    /// The traversal is over.
+    /// Nothing to visit (a lane left empty).
     done: bool,
 }
 
@@ -604,8 +765,6 @@ impl Dda {
         t_max_x: f32::INFINITY,
         t_max_y: f32::INFINITY,
         include_end: false,
-        at_new_cell: false,
-        t_stop: f32::INFINITY,
         done: true,
     };
 
@@ -627,8 +786,6 @@ impl Dda {
             t_max_x,
             t_max_y,
             include_end,
-            at_new_cell: true,
-            t_stop: f32::INFINITY,
             done: false,
         }
     }
@@ -651,59 +808,32 @@ impl Dda {
         (t_delta, t_max)
     }
 
-    /// Visits cells until the traversal ends (returns `true`) or the next cell would be
-    /// entered beyond parameter `t_stop` (returns `false`; a later call resumes there). The
-    /// parameter runs from 0 at the start to 1 at the end point. One traversal at a time:
-    /// the reference [`run_lanes`] is tested against.
+    /// Visits every cell of the traversal, in order. One traversal at a time: the
+    /// reference [`run_lanes`] is tested against.
     #[cfg(test)]
-    fn run(&mut self, t_stop: f32, visit: impl FnMut(usize)) -> bool {
-        // on a copy, so that the compiler keeps the state in registers instead of storing it
-        // back into the paused array at every cell
-        let mut d = *self;
-        let finished = d.run_local(t_stop, visit);
-        *self = d;
-        finished
-    }
-
-    #[cfg(test)]
-    fn run_local(&mut self, t_stop: f32, mut visit: impl FnMut(usize)) -> bool {
-        loop {
+    fn run(mut self, mut visit: impl FnMut(usize)) {
+        while !self.done {
             if self.rem_x + self.rem_y == 0 {
                 if self.include_end
-                    && self.at_new_cell
                     && let Some(k) = local_index(self.cx, self.cy)
                 {
                     visit(k);
                 }
-                self.at_new_cell = false;
-                return true;
+                return;
             }
             let Some(k) = local_index(self.cx, self.cy) else {
-                self.rem_x = 0;
-                self.rem_y = 0;
-                self.at_new_cell = false;
-                return true;
+                return;
             };
-            if self.at_new_cell {
-                visit(k);
-                self.at_new_cell = false;
-            }
+            visit(k);
             if self.rem_x > 0 && (self.rem_y == 0 || self.t_max_x < self.t_max_y) {
-                if self.t_max_x > t_stop {
-                    return false;
-                }
                 self.cx += self.step_x;
                 self.t_max_x += self.t_delta_x;
                 self.rem_x -= 1;
             } else {
-                if self.t_max_y > t_stop {
-                    return false;
-                }
                 self.cy += self.step_y;
                 self.t_max_y += self.t_delta_y;
                 self.rem_y -= 1;
             }
-            self.at_new_cell = true;
         }
     }
 }
@@ -714,15 +844,14 @@ const LANES: usize = 8;
 /// A cell index no traversal visits (a lane with nothing to visit this round).
 const NO_CELL: u32 = u32::MAX;
 
-/// Runs the (at most [`LANES`]) traversals of `block` side by side, each until it ends
-/// (`done`) or would enter a cell beyond its `t_stop` (paused: the next call resumes it),
+/// Runs the (at most [`LANES`]) traversals of `block` side by side, each to its end,
 /// visiting the cells `Dda::run` visits, one traversal at a time. Along one beam the axis
 /// of every step follows a pattern no branch predictor learns (about one misprediction every
 /// three cells), and as a select it is one long dependency chain; eight independent beams
 /// make the same selects side by side, in vector lanes. The cells of the beams are visited
 /// interleaved, which changes nothing for a free update (each cell is updated at most once
 /// per scan).
-fn run_lanes(block: &mut [Dda], mut visit: impl FnMut(usize)) {
+fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
     let mut cx = [0i32; LANES];
     let mut cy = [0i32; LANES];
     let mut step_x = [0i32; LANES];
@@ -733,21 +862,18 @@ fn run_lanes(block: &mut [Dda], mut visit: impl FnMut(usize)) {
     let mut t_max_y = [0f32; LANES];
     let mut t_delta_x = [0f32; LANES];
     let mut t_delta_y = [0f32; LANES];
-    let mut t_stop = [0f32; LANES];
     // masks: 0 or !0
     let mut include_end = [0u32; LANES];
     let mut at_new = [0u32; LANES];
     let mut active = [0u32; LANES];
-    let mut finished = [0u32; LANES];
     for (l, d) in block.iter().enumerate().take(LANES) {
         (cx[l], cy[l], step_x[l], step_y[l]) = (d.cx, d.cy, d.step_x, d.step_y);
         (rem_x[l], rem_y[l]) = (d.rem_x, d.rem_y);
         (t_max_x[l], t_max_y[l]) = (d.t_max_x, d.t_max_y);
-        (t_delta_x[l], t_delta_y[l], t_stop[l]) = (d.t_delta_x, d.t_delta_y, d.t_stop);
+        (t_delta_x[l], t_delta_y[l]) = (d.t_delta_x, d.t_delta_y);
         include_end[l] = mask(d.include_end);
-        at_new[l] = mask(d.at_new_cell);
+        at_new[l] = mask(!d.done);
         active[l] = mask(!d.done);
-        finished[l] = mask(d.done);
     }
     let mut cell = [NO_CELL; LANES];
     loop {
@@ -762,11 +888,8 @@ fn run_lanes(block: &mut [Dda], mut visit: impl FnMut(usize)) {
             cell[l] = (index & visits) | (NO_CELL & !visits);
             // over once it left the grid (convex: it never comes back) or reached its end
             let ends = active[l] & (!in_grid | at_end);
-            finished[l] |= ends;
             let take_x = mask((rem_x[l] != 0) & ((rem_y[l] == 0) | (t_max_x[l] < t_max_y[l])));
-            let t = if take_x != 0 { t_max_x[l] } else { t_max_y[l] };
-            let stops = mask(t > t_stop[l]);
-            let go = active[l] & !ends & !stops;
+            let go = active[l] & !ends;
             let (gx, gy) = (go & take_x, go & !take_x);
             cx[l] += step_x[l] & gx as i32;
             cy[l] += step_y[l] & gy as i32;
@@ -786,12 +909,6 @@ fn run_lanes(block: &mut [Dda], mut visit: impl FnMut(usize)) {
         if active.iter().all(|&a| a == 0) {
             break;
         }
-    }
-    for (l, d) in block.iter_mut().enumerate().take(LANES) {
-        (d.cx, d.cy, d.rem_x, d.rem_y) = (cx[l], cy[l], rem_x[l], rem_y[l]);
-        (d.t_max_x, d.t_max_y) = (t_max_x[l], t_max_y[l]);
-        d.at_new_cell = false;
-        d.done = finished[l] != 0;
     }
 }
 
@@ -946,8 +1063,8 @@ mod tests {
     }
 
     /// Side by side, the traversals visit the cells one at a time would, in each beam's own
-    /// order, paused at the same cells: segments of every length and direction, inside the
-    /// grid and leaving it, with and without their end cell, paused and resumed.
+    /// order: segments of every length and direction, inside the grid and leaving it, with
+    /// and without their end cell.
     #[test]
     fn lanes_visit_what_one_traversal_at_a_time_visits() {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
@@ -974,60 +1091,100 @@ mod tests {
                 };
                 (ex, ey) = (sx + dx, sy + dy);
             }
-            let mut d = Dda::new(sx, sy, ex, ey, lines.len() % 3 != 0);
-            d.t_stop = uniform(-0.1, 1.2);
-            lines.push(d);
+            lines.push(Dda::new(sx, sy, ex, ey, lines.len() % 3 != 0));
         }
-        // one at a time: (beam, cell) in order, near part then the rest
+        // one at a time: (beam, cell) in order
         let mut expected: Vec<Vec<usize>> = vec![Vec::new(); lines.len()];
         for (b, line) in lines.iter().enumerate() {
-            let mut d = *line;
-            let mut cells = Vec::new();
-            if !d.run(d.t_stop, |k| cells.push(k)) {
-                cells.push(usize::MAX); // the pause
-                d.run(f32::INFINITY, |k| cells.push(k));
-            }
-            expected[b] = cells;
+            line.run(|k| expected[b].push(k));
         }
         // side by side, one lane at a time live in its block: its own visits, in its order
         let mut got: Vec<Vec<usize>> = vec![Vec::new(); lines.len()];
         for (g, block) in lines.chunks(LANES).enumerate() {
             for lane in 0..block.len() {
-                let mut solo: Vec<Dda> = block
+                let solo: Vec<Dda> = block
                     .iter()
                     .enumerate()
                     .map(|(l, d)| if l == lane { *d } else { Dda::EMPTY })
                     .collect();
                 let b = g * LANES + lane;
-                run_lanes(&mut solo, |k| got[b].push(k));
-                if !solo[lane].done {
-                    got[b].push(usize::MAX);
-                    solo[lane].t_stop = f32::INFINITY;
-                    run_lanes(&mut solo, |k| got[b].push(k));
-                }
-                assert!(solo[lane].done, "beam {b} not finished");
+                run_lanes(&solo, |k| got[b].push(k));
             }
         }
         assert_eq!(got, expected);
         // and all lanes live at once visit the union, each cell as often
         let mut all = Vec::new();
-        let mut blocks = lines.clone();
-        for block in blocks.chunks_mut(LANES) {
-            run_lanes(block, |k| all.push(k));
-            for d in block.iter_mut() {
-                d.t_stop = f32::INFINITY;
-            }
+        for block in lines.chunks(LANES) {
             run_lanes(block, |k| all.push(k));
         }
-        let mut want: Vec<usize> = expected
-            .concat()
-            .into_iter()
-            .filter(|&k| k != usize::MAX)
-            .collect();
+        let mut want: Vec<usize> = expected.concat();
         want.sort_unstable();
         all.sort_unstable();
         assert_eq!(all, want);
         assert!(want.len() > 100_000, "{} visits", want.len());
+    }
+
+    /// The polar sweep maps what tracing every beam from the robot maps, but for a few cells
+    /// at the edges of what the beams hit: a drive through paper-case1 with people walking,
+    /// mapped both ways (a sweep of radius 0 leaves every beam to the traversals).
+    #[test]
+    fn the_sweep_maps_what_tracing_the_beams_maps() {
+        let s = sim::scenario::Scenario::load("paper-case1").unwrap();
+        let mut world = sim::world::World::new(&s, 3);
+        let (l, r) = s.robot.wheel_speeds(0.15, 0.1);
+        let params = |near_radius_m| GridParams {
+            near_radius_m,
+            ..GridParams::default()
+        };
+        let mut swept = ScrollingGrid::new(params(1.27), s.start.x, s.start.y);
+        let mut traced = ScrollingGrid::new(params(0.0), s.start.x, s.start.y);
+        let mut scan = [0.0; SCAN_BEAMS];
+        let class = |v: i8| v.signum();
+        let (mut known, mut other_class, mut occupied, mut occupied_lost) = (0, 0, 0, 0);
+        for _ in 0..300 {
+            world.scan(&mut scan);
+            swept.integrate_scan(&scan, world.pose(), &s.lidar);
+            traced.integrate_scan(&scan, world.pose(), &s.lidar);
+            assert_eq!(swept.origin_cell(), traced.origin_cell());
+            // the cells within the disk around the robot, after this scan
+            let (sx, sy) = traced.local_coords(world.pose().x, world.pose().y);
+            for (k, (&a, &b)) in swept.cells().iter().zip(traced.cells().iter()).enumerate() {
+                let (dx, dy) = ((k % W) as f32 + 0.5 - sx, (k / W) as f32 + 0.5 - sy);
+                if dx * dx + dy * dy > 25.0 * 25.0 || (a == 0 && b == 0) {
+                    continue;
+                }
+                known += 1;
+                other_class += usize::from(class(a) != class(b));
+                occupied += usize::from(b > 0);
+                occupied_lost += usize::from(b > 0 && a <= 0);
+            }
+            world.advance(sim::robot::WheelSpeeds { left: l, right: r });
+        }
+        // measured: 25 of 536,197 known cells of another class, none of 21,830 occupied lost
+        let counts = format!(
+            "{other_class} of {known} known cells of another class, {occupied_lost} of {occupied} occupied not"
+        );
+        assert!(known > 100_000 && occupied > 10_000, "{counts}");
+        assert!(other_class * 1000 < known, "{counts}");
+        assert!(occupied_lost * 1000 < occupied, "{counts}");
+    }
+
+    #[test]
+    fn fast_arctangent_and_rounding_are_close_to_std() {
+        let mut worst = 0.0f32;
+        for i in -300..=300 {
+            for j in -300..=300 {
+                let (y, x) = (i as f32 * 0.173, j as f32 * 0.131);
+                let e = (atan2_fast(y, x) - y.atan2(x)).abs();
+                // +-pi for a point on the negative x axis
+                worst = worst.max(e.min((e - std::f32::consts::TAU).abs()));
+            }
+        }
+        assert!(worst < 2e-5, "{worst}"); // measured: 1.17e-5
+        assert_eq!(atan2_fast(0.0, 0.0), 0.0);
+        for v in [0.0f32, 0.49, 0.51, 1.5, 359.4, 359.6, 899.9] {
+            assert_eq!(round_small(v), v.round_ties_even() as i32, "{v}");
+        }
     }
 
     #[test]

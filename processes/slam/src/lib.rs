@@ -233,11 +233,13 @@ impl SlamConfig {
         Ok(())
     }
 
-    fn grid_params(&self) -> GridParams {
+    /// The grid's parameters, its polar sweep reaching `near_radius_m`.
+    fn grid_params(&self, near_radius_m: f32) -> GridParams {
         GridParams {
             resolution_m: self.resolution_m,
             log_odds: self.log_odds,
             no_return_free_m: self.no_return_free_m,
+            near_radius_m,
         }
     }
 
@@ -304,8 +306,6 @@ pub struct Slam {
     lut: OccupancyLut,
     pose: Pose2,
     steps: u64,
-    /// How far [`Slam::step_near`] traces beams: the labels' reach plus two cells.
-    near_radius_m: f32,
     matcher: ScanMatcher,
     /// The odometry of the last mapped step (the next prediction adds the motion since).
     last_odometry: Option<Pose2>,
@@ -335,9 +335,10 @@ impl Slam {
         }
         let start = Pose2::new(start.x, start.y, wrap_angle(start.theta));
         let labels = TrajectoryLabels::new(&robot, &config.label_params());
+        // the near part of a scan (`step_near`) covers every cell the labels read
+        let grid = config.grid_params(labels.reach_m() + 2.0 * config.resolution_m);
         Ok(Self {
-            grid: ScrollingGrid::new(config.grid_params(), start.x, start.y),
-            near_radius_m: labels.reach_m() + 2.0 * config.resolution_m,
+            grid: ScrollingGrid::new(grid, start.x, start.y),
             matcher: ScanMatcher::new(config.matching),
             last_odometry: None,
             matches: (0, 0),
@@ -395,8 +396,7 @@ impl Slam {
             };
             self.last_odometry = Some(odometry);
             self.pose = Pose2::new(predicted.x, predicted.y, wrap_angle(predicted.theta));
-            self.grid
-                .integrate_scan_near(scan, self.pose, &self.lidar, self.near_radius_m);
+            self.grid.integrate_scan_near(scan, self.pose, &self.lidar);
         }
         SlamOutput {
             mapped,
@@ -583,17 +583,24 @@ noise_std = 0.0
         let mut world = World::new(&s, 7);
         let (l, r) = s.robot.wheel_speeds(0.15, 0.2);
         let (mut whole, mut split) = (slam_for(&s), slam_for(&s));
-        whole.near_radius_m = f32::INFINITY; // every beam whole before the values are read
-        assert!(split.near_radius_m < 1.5, "{}", split.near_radius_m);
+        let near = split.grid().params().near_radius_m;
+        assert!(near > 1.0 && near < 1.5, "{near}");
         let mut scan = [0.0; SCAN_BEAMS];
         for tick in 0..300 {
             world.scan(&mut scan);
             if tick % 7 == 0 {
                 scan[tick % SCAN_BEAMS] = f32::NAN; // a skipped beam
             }
-            let a = whole.step(&scan, world.pose());
-            let b = split.step_near(&scan, world.pose());
-            assert_eq!(a, b, "tick {tick}: values before the far cells");
+            whole.step(&scan, world.pose());
+            assert!(!whole.grid().scan_pending());
+            // the values read once the whole scan is in
+            let after = whole.evaluate();
+            let before = split.step_near(&scan, world.pose());
+            assert_eq!(
+                (before.priority, before.support, before.pose),
+                (after.priority, after.support, after.pose),
+                "tick {tick}: values before the far cells"
+            );
             if tick % 3 == 0 {
                 split.finish_scan(); // otherwise the next step finishes it
                 assert!(!split.grid().scan_pending());
