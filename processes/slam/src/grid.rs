@@ -404,7 +404,8 @@ impl ScrollingGrid {
     }
 
     /// Integrates one 360-beam scan taken at `pose` (world frame): re-centres if needed
-    /// ([`ScrollingGrid::follow`]), then ray-traces every beam (see the module doc).
+    /// ([`ScrollingGrid::follow`]), then sweeps the cells near the robot and traces every beam
+    /// beyond them (see the module doc).
     ///
     /// A pose with a non-finite component is ignored (nothing is updated). Never panics and
     /// never allocates, whatever the ranges hold.
@@ -634,8 +635,8 @@ impl FreeUpdate {
         updated.marks[k] = self.scan;
         let old = cells[k];
         let new = old.saturating_sub(self.miss).clamp(self.min, self.max);
-        // a select, not a branch: near the robot most cells were crossed already, farther
-        // out most were not, and the two mix along every beam
+        // a select, not a branch: near the swept disk many cells were updated already,
+        // farther out most were not, and the two mix along every beam
         cells[k] = if first { new } else { old };
     }
 }
