@@ -631,13 +631,23 @@ struct FreeUpdate {
 impl FreeUpdate {
     #[inline]
     fn apply(&self, cells: &mut [i8; GRID_CELLS], updated: &mut UpdateMarks, k: usize) {
-        let first = updated.marks[k] != self.scan;
-        updated.marks[k] = self.scan;
-        let old = cells[k];
+        let (cell, mark) = self.pass(cells[k], updated.marks[k], true);
+        updated.marks[k] = mark;
+        cells[k] = cell;
+    }
+
+    /// A cell's value and mark after a pass-through that `frees` it or not, from `old` and
+    /// `mark`: updated only the first time in the scan. Selects, not branches: near the
+    /// swept disk many cells were updated already, farther out most were not, and the two
+    /// mix along every beam (and the sweep's loop runs in vector lanes).
+    #[inline(always)]
+    fn pass(&self, old: i8, mark: u8, frees: bool) -> (i8, u8) {
+        let first = mark != self.scan;
         let new = old.saturating_sub(self.miss).clamp(self.min, self.max);
-        // a select, not a branch: near the swept disk many cells were updated already,
-        // farther out most were not, and the two mix along every beam
-        cells[k] = if first { new } else { old };
+        (
+            if frees & first { new } else { old },
+            if frees { self.scan } else { mark },
+        )
     }
 }
 
@@ -698,12 +708,7 @@ fn sweep_near(
         let cells = cells[lo..hi].iter_mut().zip(&mut marks.marks[lo..hi]);
         for (j, ((cell, mark), &reach)) in cells.zip(&reach_of[..n]).enumerate() {
             let dx = dx_first + j as f32;
-            let frees = dx * dx + dy * dy < reach;
-            let first = *mark != free.scan;
-            let old = *cell;
-            let new = old.saturating_sub(free.miss).clamp(free.min, free.max);
-            *cell = if frees & first { new } else { old };
-            *mark = if frees { free.scan } else { *mark };
+            (*cell, *mark) = free.pass(*cell, *mark, dx * dx + dy * dy < reach);
         }
     }
 }
