@@ -461,14 +461,21 @@ impl ScrollingGrid {
             }
         };
 
-        // Pass 1: hits. Pass 2: the free cells near the robot, skipping every cell already
-        // updated in this scan (so a hit wins). Pass 3, later: the rest of every beam.
+        // Pass 1: hits, and what the other passes need of each beam. Pass 2: the free cells
+        // near the robot, skipping every cell already updated in this scan (so a hit wins).
+        // Pass 3, later: the rest of every beam.
         // `reach_sq[i]`: how far beam `i` frees cells, squared, in cells (-1: it frees none).
         let mut reach_sq = [-1.0f32; SCAN_BEAMS];
+        let far = &mut *self.far;
         for (i, &r) in scan.iter().enumerate() {
+            far.length[i] = f32::NAN; // unless it reaches beyond the disk
             let Some((length, is_hit)) = classify(r) else {
-                continue;
+                continue; // not a measurement
             };
+            let cells = length * inv_res;
+            if cells > radius_cells {
+                far.length[i] = if is_hit { cells } else { -cells };
+            }
             let reach = if is_hit {
                 let (dx, dy) = rotate(self.directions[i], (s, c));
                 let (ex, ey) = (sx + dx * length * inv_res, sy + dy * length * inv_res);
@@ -477,9 +484,9 @@ impl ScrollingGrid {
                 {
                     self.cells[k] = self.cells[k].saturating_add(hit).clamp(min, max);
                 }
-                length * inv_res - 0.5
+                cells - 0.5
             } else {
-                length * inv_res
+                cells
             };
             if reach >= 0.0 {
                 reach_sq[i] = reach * reach;
@@ -499,19 +506,6 @@ impl ScrollingGrid {
             radius_cells,
             &reach_sq,
         );
-        let far = &mut *self.far;
-        for (length, &r) in far.length.iter_mut().zip(scan) {
-            *length = match classify(r) {
-                Some((m, is_hit)) if m * inv_res > radius_cells => {
-                    if is_hit {
-                        m * inv_res
-                    } else {
-                        -m * inv_res
-                    }
-                }
-                _ => f32::NAN, // within the disk (swept), or not a measurement
-            };
-        }
         (far.sensor, far.sin_cos, far.radius_cells, far.free) =
             ((sx, sy), (s, c), radius_cells, free);
         self.pending = true;

@@ -279,11 +279,10 @@ fn check_channel(data: &[u8]) -> Result<(), ReadProblem> {
     const PAST: ReadProblem = ReadProblem::BadChannel("a length runs past the record");
     // the length at `*pos`, which must end by `end`, with `*pos` moved past the prefix
     let length = |pos: &mut usize, end: usize| -> Result<usize, ReadProblem> {
-        let b = data
-            .get(*pos..*pos + 4)
-            .filter(|_| *pos + 4 <= end)
-            .ok_or(PAST)?;
-        let len = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        if *pos + 4 > end {
+            return Err(PAST);
+        }
+        let len = u32_at(data, *pos) as usize;
         *pos += 4;
         if len > end - *pos {
             return Err(PAST);
@@ -315,6 +314,12 @@ fn parse_checked(opcode: u8, data: &[u8]) -> Result<Record<'_>, ReadProblem> {
     mcap::parse_record(opcode, data).map_err(ReadProblem::Mcap)
 }
 
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    let mut a = [0; 4];
+    a.copy_from_slice(&b[at..at + 4]);
+    u32::from_le_bytes(a)
+}
+
 fn u64_at(b: &[u8], at: usize) -> u64 {
     let mut a = [0; 8];
     a.copy_from_slice(&b[at..at + 8]);
@@ -329,9 +334,7 @@ fn check_chunk(body: &[u8]) -> Result<(), ReadProblem> {
         ));
     }
     let uncompressed = u64_at(body, 16);
-    let mut len = [0; 4];
-    len.copy_from_slice(&body[28..32]);
-    let compression_len = u32::from_le_bytes(len) as usize;
+    let compression_len = u32_at(body, 28) as usize;
     let rest = body.len() - CHUNK_FIXED;
     if compression_len > rest || rest - compression_len < 8 {
         return Err(ReadProblem::BadChunkHeader(
