@@ -106,3 +106,75 @@ fn two_stacks_at_once_in_two_namespaces_do_not_see_each_other() {
         assert_eq!(summary.path_length_m, run.summary.path_length_m);
     }
 }
+
+/// A process's allowed CPUs as `/proc` lists them (e.g. `0` or `0-1`).
+fn cpus_allowed(pid: u32) -> String {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .map(|v| v.trim().to_string())
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_pinned_busy_polling_stack_runs_the_episode_the_free_one_runs() {
+    // floe bench's pinned layout: SLAM-lite alone on the last usable CPU, the rest on the
+    // others (on a one-CPU machine all four share it).
+    let cpus = floe_launch::rt::usable_cpus();
+    let (&last, rest) = cpus.split_last().expect("a usable CPU");
+    let others = if rest.is_empty() {
+        vec![last]
+    } else {
+        rest.to_vec()
+    };
+    let mut builder = floe_tests::stack("pinned")
+        .scenario("club-room")
+        .policy("dwa")
+        .busy_poll(true)
+        .cpu_affinity(floe_launch::stack::Node::Slam, vec![last]);
+    for node in [
+        floe_launch::stack::Node::Sim,
+        floe_launch::stack::Node::Drive,
+        floe_launch::stack::Node::Policy,
+    ] {
+        builder = builder.cpu_affinity(node, others.clone());
+    }
+    let mut stack = builder.start().unwrap_or_else(|e| panic!("{e}"));
+    let slam = stack.pid(floe_launch::stack::Node::Slam).unwrap();
+    assert_eq!(cpus_allowed(slam), last.to_string());
+    let drive = stack.pid(floe_launch::stack::Node::Drive).unwrap();
+    let first = others[0].to_string();
+    assert!(
+        cpus_allowed(drive).starts_with(&first),
+        "{} for {others:?}",
+        cpus_allowed(drive)
+    );
+    let run = stack.run_lockstep(9, 1).unwrap_or_else(|e| panic!("{e}"));
+    let stop = stack.stop();
+    assert!(stop.clean(), "{stop:?}");
+    let free = run_ipc("club-room", 9);
+    let pinned: Vec<[u32; 3]> = run.trajectory.iter().map(|p| p.bits()).collect();
+    let unpinned: Vec<[u32; 3]> = free.trajectory.iter().map(|p| p.bits()).collect();
+    assert_eq!(pinned, unpinned);
+    assert_eq!(
+        run.episodes[0].summary.path_length_m,
+        free.summary.path_length_m
+    );
+}
+
+#[test]
+fn a_stack_pinned_to_an_absent_cpu_is_not_started() {
+    let e = floe_tests::stack("absent-cpu")
+        .scenario("club-room")
+        .policy("dwa")
+        .cpu_affinity(floe_launch::stack::Node::Drive, vec![1023])
+        .start()
+        .map(|_| ())
+        .expect_err("CPU 1023 is on no machine this runs on");
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("floe-drive not started:") && msg.contains("cpu_affinity = [1023]"),
+        "{msg}"
+    );
+}

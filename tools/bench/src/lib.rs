@@ -190,14 +190,23 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
         };
         let hop_event = hop(Mode::Event)?;
         let hop_poll = hop(Mode::Poll)?;
-        // Several runs per mode, event and poll interleaved so that a burst of load from
-        // other users of the machine does not fall on one mode only; the median is reported.
-        let mut runs: [Vec<pipeline::Lockstep>; 2] = [Vec::new(), Vec::new()];
+        // Several runs per mode, the modes interleaved so that a burst of load from other
+        // users of the machine does not fall on one mode only; the median is reported.
+        let pinning = floe_launch::rt::Pinning::for_cpus(&floe_launch::rt::usable_cpus());
+        let mut modes = vec![(false, None), (true, None)];
+        if let Some(p) = &pinning {
+            modes.extend([(false, Some(p)), (true, Some(p))]);
+        }
+        let mut runs: Vec<Vec<pipeline::Lockstep>> = vec![Vec::new(); modes.len()];
         for k in 0..budget.lockstep_runs {
-            for busy in [false, true] {
+            for (m, &(busy, pinned)) in modes.iter().enumerate() {
                 check(stop)?;
-                let name = if busy { "poll" } else { "event" };
-                let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, stop)
+                let name = format!(
+                    "{}{}",
+                    if busy { "poll" } else { "event" },
+                    if pinned.is_some() { ", pinned" } else { "" }
+                );
+                let l = pipeline::lockstep(bins, budget.lockstep_episodes, busy, pinned, stop)
                     .map_err(|e| format!("pipeline lockstep ({name}): {e}"))?;
                 eprintln!(
                     "floe bench: pipeline lockstep {name} run {}/{}: {:.0} ticks/s ({} ticks in {:.2} s)",
@@ -207,14 +216,12 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
                     l.timed_ticks,
                     l.timed_s
                 );
-                runs[usize::from(busy)].push(l);
+                runs[m].push(l);
             }
         }
-        let [event_runs, poll_runs] = runs;
-        let mut lock = vec![
-            pipeline::median_run(event_runs),
-            pipeline::median_run(poll_runs),
-        ];
+        let mut lock: Vec<Option<pipeline::Lockstep>> =
+            runs.into_iter().map(pipeline::median_run).collect();
+        lock.resize(4, None);
         let mut e2e = Vec::new();
         for busy in [false, true] {
             check(stop)?;
@@ -237,9 +244,12 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             e2e.push(e);
         }
         check(stop)?;
-        let (in_process, ..) = pipeline::in_process(budget.lockstep_episodes)
+        let one = pipeline::in_process(budget.lockstep_episodes)
             .map_err(|e| format!("pipeline in-process: {e}"))?;
+        let in_process = one.ticks_per_s;
         eprintln!("floe bench: pipeline in one process (no IPC): {in_process:.0} ticks/s");
+        let poll_pinned = lock.pop().flatten();
+        let event_pinned = lock.pop().flatten();
         let poll_lock = lock.pop().flatten();
         let event_lock = lock.pop().flatten();
         report.memory = event_lock.as_ref().map(|l| l.memory.clone());
@@ -247,6 +257,9 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             lockstep_ticks_per_s: event_lock.as_ref().map(|l| l.ticks_per_s),
             lockstep_ticks_per_s_poll: poll_lock.as_ref().map(|l| l.ticks_per_s),
             lockstep_ticks_per_s_in_process: Some(in_process),
+            in_process_far_cells_us_per_tick: Some(one.far_cells_us_per_tick),
+            lockstep_ticks_per_s_pinned: event_pinned.as_ref().map(|l| l.ticks_per_s),
+            lockstep_ticks_per_s_poll_pinned: poll_pinned.as_ref().map(|l| l.ticks_per_s),
             e2e_us: E2eModes {
                 event: e2e.first().copied(),
                 poll: e2e.get(1).copied(),
@@ -256,6 +269,9 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             chain_hops: pipeline::CHAIN_HOPS,
             lockstep_event: event_lock,
             lockstep_poll: poll_lock,
+            lockstep_event_pinned: event_pinned,
+            lockstep_poll_pinned: poll_pinned,
+            pinning,
             scenario: pipeline::SCENARIO,
             policy: pipeline::POLICY,
             realtime_speed: budget.realtime_speed,

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use floe_launch::rt::Pinning;
 use floe_launch::stack::{EpisodeEnd, Node, Stack, Stderr};
 use floe_runtime::{ClockMode, Shutdown};
 use floe_sim::EpisodeSummary;
@@ -160,18 +161,23 @@ struct StackRun {
     stats: Vec<serde_json::Value>,
 }
 
-/// Starts drive, slam and policy, then the sim (`clock`, seed 0, `episodes`, `sim_args`);
-/// waits for the sim to finish, stops the others with SIGINT and reads everyone's stats.
+/// Starts drive, slam and policy, then the sim (`clock`, seed 0, `episodes`, `sim_args`),
+/// all busy-polling or not and pinned to CPUs if a [`Pinning`] is given; waits for the sim
+/// to finish, stops the others with SIGINT and reads everyone's stats.
 fn run_stack(
     bins: &Bins,
     clock: ClockMode,
     episodes: u32,
     sim_args: &[String],
-    busy_poll: bool,
+    (busy_poll, pinning): (bool, Option<&Pinning>),
     timeout: Duration,
     stop: &Shutdown,
 ) -> Result<StackRun, String> {
-    let mut stack = Stack::builder("bench")
+    let mut builder = Stack::builder("bench");
+    if let Some(p) = pinning {
+        builder = builder.pinning(p);
+    }
+    let mut stack = builder
         .bin_dir(&bins.dir)
         .scenario(SCENARIO)
         .policy(POLICY)
@@ -217,6 +223,7 @@ pub fn lockstep(
     bins: &Bins,
     episodes: u32,
     busy_poll: bool,
+    pinning: Option<&Pinning>,
     stop: &Shutdown,
 ) -> Result<Lockstep, String> {
     let run = run_stack(
@@ -224,7 +231,7 @@ pub fn lockstep(
         ClockMode::Lockstep,
         episodes,
         &[],
-        busy_poll,
+        (busy_poll, pinning),
         Duration::from_secs(300),
         stop,
     )?;
@@ -282,7 +289,7 @@ pub fn realtime(
         ClockMode::Realtime,
         1,
         &args,
-        busy_poll,
+        (busy_poll, None),
         timeout,
         stop,
     )?;
@@ -363,25 +370,37 @@ pub fn last_e2e(ends: &[EpisodeEnd]) -> Result<E2e, String> {
         .ok_or_else(|| "floe-sim printed no episode summary".into())
 }
 
-/// The same step functions composed in one process (`floe_pipeline::InProcessStack`: what
-/// lockstep computes, without IPC, waiting or the 64 KiB grid copy), over the same episodes as
-/// [`lockstep`] times: ticks per second, ticks, seconds.
-pub fn in_process(episodes: u32) -> Result<(f64, u64, f64), String> {
+/// The same episodes' step functions composed in one process, on one thread
+/// ([`floe_pipeline::InProcessStack`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InProcess {
+    pub ticks_per_s: f64,
+    /// Of a tick's wall time, SLAM-lite's far cells, microseconds: the processes trace them
+    /// off the tick's critical path.
+    pub far_cells_us_per_tick: f64,
+}
+
+/// `episodes` episodes of [`SCENARIO`] in one process (the first untimed): what lockstep
+/// computes, without IPC, waiting or the 64 KiB grid copy.
+pub fn in_process(episodes: u32) -> Result<InProcess, String> {
     use floe_pipeline::{InProcessStack, StackOptions};
     let scenario = sim::scenario::Scenario::load(SCENARIO).map_err(|e| e.to_string())?;
     let policy = floe_policy::load_policy(POLICY).map_err(|e| e.to_string())?;
     let stack = InProcessStack::new(scenario, policy, StackOptions::default())?;
     let _ = stack.run_episode(0, 0);
     let t = Instant::now();
-    let ticks: u64 = (1..episodes.max(2))
-        .map(|k| stack.run_episode(0, k).summary.ticks)
-        .sum();
+    let (mut ticks, mut far_ns) = (0u64, 0u64);
+    for k in 1..episodes.max(2) {
+        let run = stack.run_episode(0, k);
+        ticks += run.summary.ticks;
+        far_ns += run.far_cells_ns;
+    }
     let secs = t.elapsed().as_secs_f64();
-    Ok((
-        if secs > 0.0 { ticks as f64 / secs } else { 0.0 },
-        ticks,
-        secs,
-    ))
+    let per_tick = |x: f64| if ticks > 0 { x / ticks as f64 } else { 0.0 };
+    Ok(InProcess {
+        ticks_per_s: if secs > 0.0 { ticks as f64 / secs } else { 0.0 },
+        far_cells_us_per_tick: per_tick(far_ns as f64 / 1e3),
+    })
 }
 
 #[cfg(test)]

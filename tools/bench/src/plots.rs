@@ -78,6 +78,8 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
         p.lockstep_ticks_per_s,
         p.lockstep_ticks_per_s_poll,
         p.lockstep_ticks_per_s_in_process,
+        p.lockstep_ticks_per_s_pinned,
+        p.lockstep_ticks_per_s_poll_pinned,
     ]
     .into_iter()
     .flatten()
@@ -87,7 +89,7 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
     if let Some(bound) = p.lockstep_ticks_per_s_in_process {
         references.push(Reference {
             label: format!(
-                "same step functions in one process: {} (the compute bound)",
+                "same step functions in one process, one thread: {}",
                 viz::chart::number(bound.round())
             ),
             value: bound,
@@ -99,6 +101,18 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
         value: LOCKSTEP_MIN,
         style: LineStyle::dashed(Rgba::GREY, 1.5),
     });
+    let mut groups = vec![(
+        "floe-sim + floe-drive + floe-slam + floe-policy".to_string(),
+        Rgba::BLUE,
+    )];
+    let mut values = vec![vec![p.lockstep_ticks_per_s, p.lockstep_ticks_per_s_poll]];
+    if let Some(pin) = &p.pinning {
+        groups.push((format!("pinned: {}", pin.describe()), Rgba::GREEN));
+        values.push(vec![
+            p.lockstep_ticks_per_s_pinned,
+            p.lockstep_ticks_per_s_poll_pinned,
+        ]);
+    }
     BarChart {
         title: "Lockstep through the four processes: ticks per second".into(),
         subtitle: Some(format!(
@@ -111,11 +125,8 @@ pub fn lockstep_chart(r: &Report, p: &PipelineFigures) -> BarChart {
             machine(r)
         )),
         categories: vec!["event-driven".into(), "busy-poll".into()],
-        groups: vec![(
-            "floe-sim + floe-drive + floe-slam + floe-policy".into(),
-            Rgba::BLUE,
-        )],
-        values: vec![vec![p.lockstep_ticks_per_s, p.lockstep_ticks_per_s_poll]],
+        groups,
+        values,
         y_desc: "ticks per second".into(),
         y_range: 0.0..(top * 1.15),
         references,
@@ -182,7 +193,8 @@ mod tests {
             drawn[1].1.legend,
             [
                 "floe-sim + floe-drive + floe-slam + floe-policy",
-                "same step functions in one process: 7,000 (the compute bound)",
+                "pinned: floe-slam on CPU 1, floe-sim, floe-drive and floe-policy on CPU 0",
+                "same step functions in one process, one thread: 7,000",
                 "target, event-driven: 5,000",
             ]
         );

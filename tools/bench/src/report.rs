@@ -27,8 +27,14 @@ pub struct PipelineFigures {
     /// Lockstep, event-driven (the processes' default).
     pub lockstep_ticks_per_s: Option<f64>,
     pub lockstep_ticks_per_s_poll: Option<f64>,
-    /// The same episodes' step functions in one process, no IPC: the compute bound.
+    /// The same episodes' step functions in one process, no IPC, one thread.
     pub lockstep_ticks_per_s_in_process: Option<f64>,
+    /// Of the in-process tick, SLAM-lite's far cells (the processes trace them off the
+    /// tick's critical path), microseconds.
+    pub in_process_far_cells_us_per_tick: Option<f64>,
+    /// Lockstep with the processes pinned to CPUs ([`PipelineFigures::pinning`]).
+    pub lockstep_ticks_per_s_pinned: Option<f64>,
+    pub lockstep_ticks_per_s_poll_pinned: Option<f64>,
     /// Realtime: scan published -> the wheel command it caused received by the sim.
     pub e2e_us: E2eModes,
     /// One floe hop (1480 B scan, receiver not reading) of the same run, event-driven.
@@ -38,6 +44,10 @@ pub struct PipelineFigures {
     pub chain_hops: u32,
     pub lockstep_event: Option<Lockstep>,
     pub lockstep_poll: Option<Lockstep>,
+    pub lockstep_event_pinned: Option<Lockstep>,
+    pub lockstep_poll_pinned: Option<Lockstep>,
+    /// Where the pinned runs ran (`None`: under two usable CPUs, not run).
+    pub pinning: Option<floe_launch::rt::Pinning>,
     pub scenario: &'static str,
     pub policy: &'static str,
     pub realtime_speed: f64,
@@ -83,6 +93,8 @@ pub struct Report {
 pub const FLOE_OVER_IOX_MAX: f64 = 1.2;
 pub const UDS_OVER_IOX_MIN: f64 = 10.0;
 pub const LOCKSTEP_MIN: f64 = 5000.0;
+/// Lockstep busy-polling, and the same step functions in one process, ticks per second.
+pub const LOCKSTEP_FAST_MIN: f64 = 8000.0;
 
 fn row(rows: &[IpcRow], t: Transport, m: Mode, p: Payload, read: bool) -> Option<&IpcRow> {
     rows.iter().find(|r| r.is(t, m, p, read))
@@ -116,6 +128,27 @@ pub fn targets(r: &Report) -> Vec<Target> {
             goal: format!(">= {LOCKSTEP_MIN}"),
             met: value.map(|x| x >= LOCKSTEP_MIN),
         });
+        for (name, value) in [
+            ("lockstep pipeline, busy-poll", p.lockstep_ticks_per_s_poll),
+            (
+                "lockstep pipeline, busy-poll, pinned",
+                p.lockstep_ticks_per_s_poll_pinned,
+            ),
+            (
+                "same step functions in one process",
+                p.lockstep_ticks_per_s_in_process,
+            ),
+        ] {
+            if value.is_some() {
+                v.push(Target {
+                    name: name.into(),
+                    value,
+                    unit: "ticks/s",
+                    goal: format!(">= {LOCKSTEP_FAST_MIN}"),
+                    met: value.map(|x| x >= LOCKSTEP_FAST_MIN),
+                });
+            }
+        }
     }
     for m in r.memory.as_deref().unwrap_or(&[]) {
         v.push(Target {
@@ -345,6 +378,8 @@ fn render_pipeline(out: &mut String, p: &PipelineFigures) {
     for (name, l) in [
         ("lockstep, event", &p.lockstep_event),
         ("lockstep, poll", &p.lockstep_poll),
+        ("pinned, event", &p.lockstep_event_pinned),
+        ("pinned, poll", &p.lockstep_poll_pinned),
     ] {
         if let Some(l) = l {
             t.push(vec![
@@ -371,12 +406,22 @@ fn render_pipeline(out: &mut String, p: &PipelineFigures) {
         t.push(vec![
             "in one process".to_string(),
             fmt_rate(x),
-            "the same episodes' step functions composed without IPC (floe_pipeline): the compute bound"
+            "the same episodes' step functions composed without IPC (floe_pipeline), one thread"
                 .into(),
         ]);
     }
     if !t.is_empty() {
         out.push_str(&table(&["", "ticks/s", ""], &t, 1));
+    }
+    if let Some(pin) = &p.pinning {
+        let _ = writeln!(out, "  pinned: {}", pin.describe());
+    }
+    if let (Some(one), Some(far)) = (
+        p.lockstep_ticks_per_s_in_process,
+        p.in_process_far_cells_us_per_tick,
+    ) && one > 0.0
+    {
+        let _ = writeln!(out, "  {}", critical_path_line(1e6 / one, far));
     }
     if let (Some(ipc), Some(one)) = (p.lockstep_ticks_per_s, p.lockstep_ticks_per_s_in_process)
         && ipc > 0.0
@@ -428,6 +473,23 @@ fn render_pipeline(out: &mut String, p: &PipelineFigures) {
             }
         }
     }
+}
+
+/// What a tick in one process costs, and what of it the processes have on the critical path
+/// (all of it but SLAM-lite's far cells, which floe-slam traces while the others go on).
+fn critical_path_line(tick_us: f64, far_us: f64) -> String {
+    let critical = (tick_us - far_us).max(0.0);
+    format!(
+        "in one process a tick computes {} us, {} us of it SLAM-lite's far cells; the other {} us are the critical path as processes: at most {} ticks/s with no IPC cost",
+        fmt_us(tick_us),
+        fmt_us(far_us),
+        fmt_us(critical),
+        if critical > 0.0 {
+            fmt_rate(1e6 / critical)
+        } else {
+            "-".into()
+        }
+    )
 }
 
 fn render_memory(out: &mut String, m: &[MemoryRow]) {
@@ -829,6 +891,9 @@ pub(crate) mod tests {
                 lockstep_ticks_per_s: Some(6000.0),
                 lockstep_ticks_per_s_poll: None,
                 lockstep_ticks_per_s_in_process: Some(7000.0),
+                in_process_far_cells_us_per_tick: Some(40.0),
+                lockstep_ticks_per_s_pinned: None,
+                lockstep_ticks_per_s_poll_pinned: Some(8500.0),
                 e2e_us: E2eModes {
                     event: Some(E2e {
                         p50: 100.0,
@@ -844,6 +909,9 @@ pub(crate) mod tests {
                 chain_hops: CHAIN_HOPS,
                 lockstep_event: None,
                 lockstep_poll: None,
+                lockstep_event_pinned: None,
+                lockstep_poll_pinned: None,
+                pinning: floe_launch::rt::Pinning::for_cpus(&[0, 1]),
                 scenario: "paper-case1",
                 policy: "dwa",
                 realtime_speed: 20.0,
@@ -946,7 +1014,24 @@ pub(crate) mod tests {
         assert_eq!(uds.value, Some(15.0));
         assert_eq!(uds.met, Some(true));
         assert_eq!(find("lockstep").met, Some(true));
+        assert_eq!(find("busy-poll, pinned").met, Some(true));
+        assert_eq!(find("one process").met, Some(false), "7000 < 8000");
+        assert!(
+            !r.targets
+                .iter()
+                .any(|t| t.name == "lockstep pipeline, busy-poll"),
+            "not measured, not judged"
+        );
         assert_eq!(find("floe-sim").met, Some(true));
+    }
+
+    #[test]
+    fn the_critical_path_is_the_tick_without_the_far_cells() {
+        assert_eq!(
+            critical_path_line(150.0, 50.0),
+            "in one process a tick computes 150 us, 50.0 us of it SLAM-lite's far cells; the other 100 us are the critical path as processes: at most 10,000 ticks/s with no IPC cost"
+        );
+        assert!(critical_path_line(10.0, 20.0).ends_with("at most - ticks/s with no IPC cost"));
     }
 
     #[test]

@@ -135,6 +135,66 @@ impl RtSettings {
     }
 }
 
+/// The CPUs this process may run on (its affinity mask, in increasing order); empty if the
+/// kernel does not say.
+pub fn usable_cpus() -> Vec<u16> {
+    let Ok(set) = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)) else {
+        return Vec::new();
+    };
+    (0..MAX_CPUS)
+        .filter(|&cpu| set.is_set(usize::from(cpu)).unwrap_or(false))
+        .collect()
+}
+
+/// A layout of the floe stack on CPUs: floe-slam alone on one CPU, the other processes on
+/// the rest (`floe up --pin`, `floe bench`'s pinned runs). Busy-polling, more processes
+/// than cores share them by yielding; SLAM-lite traces its far cells after it sent the
+/// trajectory values, without yielding, so a peer that shares its CPU waits for that
+/// tracing when its input arrives. Alone on a CPU, the tracing overlaps the policy, the
+/// drive and the simulator instead.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Pinning {
+    pub slam: Vec<u16>,
+    pub others: Vec<u16>,
+}
+
+impl Pinning {
+    /// floe-slam on the last of `cpus`, the others on the rest; `None` under two CPUs.
+    pub fn for_cpus(cpus: &[u16]) -> Option<Self> {
+        let (last, rest) = cpus.split_last()?;
+        (!rest.is_empty()).then(|| Self {
+            slam: vec![*last],
+            others: rest.to_vec(),
+        })
+    }
+
+    /// The CPUs of the process named `name` in the launch file (`slam`, or any other).
+    pub fn cpus_of(&self, name: &str) -> &[u16] {
+        if name == "slam" {
+            &self.slam
+        } else {
+            &self.others
+        }
+    }
+
+    /// E.g. `floe-slam on CPU 1, floe-sim, floe-drive and floe-policy on CPU 0`.
+    pub fn describe(&self) -> String {
+        let list = |v: &[u16]| {
+            let cpus: Vec<String> = v.iter().map(u16::to_string).collect();
+            format!(
+                "CPU{} {}",
+                if v.len() > 1 { "s" } else { "" },
+                cpus.join(", ")
+            )
+        };
+        format!(
+            "floe-slam on {}, floe-sim, floe-drive and floe-policy on {}",
+            list(&self.slam),
+            list(&self.others)
+        )
+    }
+}
+
 /// A setting the system refused.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Refusal {
@@ -403,6 +463,41 @@ mod tests {
             .find_map(|l| l.strip_prefix(key))
             .map(|v| v.trim().to_string())
             .unwrap_or_default()
+    }
+
+    #[test]
+    fn slam_gets_the_last_cpu_and_the_others_the_rest() {
+        assert_eq!(Pinning::for_cpus(&[]), None);
+        assert_eq!(Pinning::for_cpus(&[3]), None);
+        let two = Pinning::for_cpus(&[0, 1]).unwrap();
+        assert_eq!(
+            (two.slam.as_slice(), two.others.as_slice()),
+            (&[1][..], &[0][..])
+        );
+        assert_eq!(
+            two.describe(),
+            "floe-slam on CPU 1, floe-sim, floe-drive and floe-policy on CPU 0"
+        );
+        let four = Pinning::for_cpus(&[0, 2, 5, 7]).unwrap();
+        assert_eq!(four.slam, [7]);
+        assert_eq!(
+            four.describe(),
+            "floe-slam on CPU 7, floe-sim, floe-drive and floe-policy on CPUs 0, 2, 5"
+        );
+    }
+
+    #[test]
+    fn usable_cpus_are_the_ones_proc_lists() {
+        let cpus = usable_cpus();
+        assert!(!cpus.is_empty());
+        assert!(cpus.windows(2).all(|w| w[0] < w[1]), "{cpus:?}");
+        let listed = status_field(std::process::id(), "Cpus_allowed_list:");
+        let mut expanded = Vec::new();
+        for part in listed.split(',') {
+            let (a, b) = part.split_once('-').unwrap_or((part, part));
+            expanded.extend(a.trim().parse::<u16>().unwrap()..=b.trim().parse::<u16>().unwrap());
+        }
+        assert_eq!(cpus, expanded);
     }
 
     #[test]

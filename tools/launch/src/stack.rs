@@ -117,6 +117,8 @@ pub enum StackError {
     BinaryNotFound { binary: &'static str },
     #[error(transparent)]
     Process(#[from] ProcessError),
+    #[error("{node} not started: {line}")]
+    Pinning { node: Node, line: String },
     #[error("cannot watch the stack's topics: {0}")]
     Watch(#[from] NodeCreateError),
     #[error("{node} was not ready within {timeout:?} (no publisher on {topic})")]
@@ -162,6 +164,8 @@ pub struct StackBuilder {
     scenario: String,
     policy: String,
     args: [Vec<String>; 4],
+    /// Each process's CPUs (empty: any).
+    cpus: [Vec<u16>; 4],
     stats: bool,
     busy_poll: bool,
     trajectory: bool,
@@ -198,6 +202,21 @@ impl StackBuilder {
         S: Into<String>,
     {
         self.args[node.index()].extend(args.into_iter().map(Into::into));
+        self
+    }
+
+    /// Pins one process to `cpus` (a launch file's `cpu_affinity`, set before the program
+    /// runs; see [`crate::rt`]); a refusal by the system fails the start. Default: any CPU.
+    pub fn cpu_affinity(mut self, node: Node, cpus: impl Into<Vec<u16>>) -> Self {
+        self.cpus[node.index()] = cpus.into();
+        self
+    }
+
+    /// Pins every process as `pinning` lays them out.
+    pub fn pinning(mut self, pinning: &crate::rt::Pinning) -> Self {
+        for node in Node::ALL {
+            self.cpus[node.index()] = pinning.cpus_of(node.name()).to_vec();
+        }
         self
     }
 
@@ -377,6 +396,7 @@ impl Stack {
             scenario: "paper-case1".into(),
             policy: "dqn".into(),
             args: Default::default(),
+            cpus: Default::default(),
             stats: false,
             busy_poll: false,
             trajectory: true,
@@ -457,7 +477,22 @@ impl Stack {
                 cmd.stderr(f)
             }
         };
-        Ok(Process::spawn(node.binary(), &mut cmd)?)
+        let cpus = &self.cfg.cpus[node.index()];
+        if cpus.is_empty() {
+            return Ok(Process::spawn(node.binary(), &mut cmd)?);
+        }
+        let settings = crate::rt::RtSettings {
+            cpu_affinity: cpus.clone(),
+            required: true,
+            ..crate::rt::RtSettings::default()
+        };
+        match crate::rt::spawn(node.binary(), &mut cmd, &settings)? {
+            (Some(p), _) => Ok(p),
+            (None, outcome) => Err(StackError::Pinning {
+                node,
+                line: outcome.line(node.binary()),
+            }),
+        }
     }
 
     fn check_alive(&mut self) -> Result<(), StackError> {

@@ -39,6 +39,9 @@ pub struct UpOptions {
     pub seed: u64,
     pub ns: Option<String>,
     pub busy_poll: bool,
+    /// floe-slam alone on one CPU, the other processes on the rest (`--pin`, see
+    /// [`crate::rt::Pinning`]).
+    pub pin: bool,
     /// Start `floe view` with the stack, listening on this address (`--view`).
     pub view: Option<std::net::SocketAddr>,
 }
@@ -53,6 +56,7 @@ impl Default for UpOptions {
             seed: 0,
             ns: None,
             busy_poll: false,
+            pin: false,
             view: None,
         }
     }
@@ -83,6 +87,16 @@ pub fn launch_sets(o: &UpOptions, trajectory: &Path) -> Vec<(String, String)> {
         v.push(("ns".to_string(), ns));
     }
     v
+}
+
+/// Pins the processes of `plan` as `pinning` lays them out, except those the launch file
+/// pins itself.
+pub fn pin(plan: &mut crate::launch_file::LaunchPlan, pinning: &crate::rt::Pinning) {
+    for p in &mut plan.processes {
+        if p.rt.cpu_affinity.is_empty() {
+            p.rt.cpu_affinity = pinning.cpus_of(&p.name).to_vec();
+        }
+    }
 }
 
 /// The URL a Foxglove client opens for a view bound to `bind`.
@@ -417,6 +431,9 @@ pub enum UpError {
     /// The policy does not load (as floe-policy would load it).
     #[error("{0}")]
     Policy(#[from] floe_policy::file::PolicyFileError),
+    /// `--pin` on a machine (or cpuset) with fewer than two CPUs.
+    #[error("--pin needs two usable CPUs; this process may use {usable}")]
+    PinNeedsTwoCpus { usable: usize },
     /// The scenario loads but floe-slam would refuse it.
     #[error(
         "scenario {scenario}: no collision-free route from start to goal for the robot's footprint (`floe scenario show` draws it)"
@@ -538,6 +555,12 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
     .map_err(UpError::LaunchFile)?;
     let ns = Namespace::new(&plan.namespace)?;
     let mut plan = plan;
+    if opts.pin {
+        let cpus = crate::rt::usable_cpus();
+        let pinning = crate::rt::Pinning::for_cpus(&cpus)
+            .ok_or(UpError::PinNeedsTwoCpus { usable: cpus.len() })?;
+        pin(&mut plan, &pinning);
+    }
     if let Some(bind) = opts.view {
         add_view(&mut plan, bind, &opts.scenario)?;
         print_stderr(&format!(
@@ -616,6 +639,44 @@ pub fn run(opts: &UpOptions, display: &UpDisplay, shutdown: &Shutdown) -> Result
 #[cfg(test)]
 mod run_tests {
     use super::*;
+
+    #[test]
+    fn pinning_puts_slam_alone_and_keeps_what_the_file_pins() {
+        let text = r#"
+[launch]
+name = "pinned"
+[[process]]
+name = "slam"
+binary = "sh"
+[[process]]
+name = "policy"
+binary = "sh"
+[[process]]
+name = "sim"
+binary = "sh"
+"#;
+        let mut plan = crate::launch_file::parse("pinned.toml", text, &[]).unwrap();
+        let policy = plan
+            .processes
+            .iter()
+            .position(|p| p.name == "policy")
+            .unwrap();
+        plan.processes[policy].rt.cpu_affinity = vec![5];
+        let pinning = crate::rt::Pinning::for_cpus(&[0, 1]).unwrap();
+        pin(&mut plan, &pinning);
+        for p in &plan.processes {
+            let expected: &[u16] = match p.name.as_str() {
+                "slam" => &[1],
+                "policy" => &[5],
+                _ => &[0],
+            };
+            assert_eq!(p.rt.cpu_affinity, expected, "{}", p.name);
+        }
+        assert_eq!(
+            UpError::PinNeedsTwoCpus { usable: 1 }.to_string(),
+            "--pin needs two usable CPUs; this process may use 1"
+        );
+    }
 
     #[test]
     fn the_picture_says_what_it_shows() {

@@ -59,6 +59,10 @@ pub struct EpisodeRun {
     /// Wall time of each decision (the policy node on a `trajectory_occupancy` sample:
     /// observation + policy + shield), nanoseconds.
     pub decision_ns: Vec<u32>,
+    /// Wall time SLAM-lite spent on its scans' far cells ([`SlamNode::finish`]) over the
+    /// episode, nanoseconds: the part of a tick the processes spend off its critical path
+    /// (floe-slam traces them while the policy, the drive and the simulator go on).
+    pub far_cells_ns: u64,
 }
 
 /// The composed stack.
@@ -91,6 +95,8 @@ struct Wiring<'a> {
     commands: [Option<WheelCommand>; 2],
     /// The `action` of the tick and the wall time the policy took for it.
     decision: Option<(u8, u32)>,
+    /// The wall time of SLAM-lite's far cells this tick.
+    far_cells_ns: u64,
 }
 
 impl Wiring<'_> {
@@ -99,7 +105,9 @@ impl Wiring<'_> {
         let Some(step) = self.slam.on_odometry(odom) else {
             return;
         };
+        let started = Instant::now();
         self.slam.finish();
+        self.far_cells_ns = started.elapsed().as_nanos().min(u64::MAX as u128) as u64;
         self.policy.on_pose_estimate(&step.pose_estimate);
         let started = Instant::now();
         let action = self.policy.on_trajectory_occupancy(&step.occupancy);
@@ -196,6 +204,7 @@ impl InProcessStack {
         let mut trajectory = Vec::with_capacity(capacity);
         let mut actions = Vec::with_capacity(capacity);
         let mut decision_ns = Vec::with_capacity(capacity);
+        let mut far_cells_ns = 0u64;
         trajectory.push(nodes.sim.core().world().pose());
         loop {
             // Stamps count ticks: only their order and equality matter to the nodes.
@@ -207,9 +216,11 @@ impl InProcessStack {
                 scan: &mut scan,
                 commands: [None; 2],
                 decision: None,
+                far_cells_ns: 0,
             };
             let Ok(()) = nodes.sim.publish_tick(stamp, Instant::now(), &mut wiring);
             let (commands, decision) = (wiring.commands, wiring.decision);
+            far_cells_ns += wiring.far_cells_ns;
             if let Some((action, ns)) = decision {
                 actions.push(action);
                 decision_ns.push(ns);
@@ -234,6 +245,7 @@ impl InProcessStack {
             trajectory,
             actions,
             decision_ns,
+            far_cells_ns,
         }
     }
 }

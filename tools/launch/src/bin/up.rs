@@ -43,6 +43,10 @@ struct Args {
     /// Poll (yielding) instead of sleeping on events, in every process.
     #[arg(long)]
     busy_poll: bool,
+    /// Pin floe-slam alone to the last usable CPU and the other processes to the rest
+    /// (busy-polling on two cores: SLAM-lite's far cells then overlap the rest of the tick).
+    #[arg(long)]
+    pin: bool,
     /// Where to write the trajectory picture (default: floe-up-SCENARIO-SEED.png).
     #[arg(short, long)]
     output: Option<PathBuf>,
@@ -64,6 +68,7 @@ fn main() -> ExitCode {
         seed: args.seed,
         ns: args.ns,
         busy_poll: args.busy_poll,
+        pin: args.pin,
         view: args.view,
     };
     let display = UpDisplay {
