@@ -174,7 +174,7 @@ fn a_stack_pinned_to_an_absent_cpu_is_not_started() {
         .expect_err("CPU 1023 is on no machine this runs on");
     let msg = e.to_string();
     assert!(
-        msg.starts_with("floe-drive not started:") && msg.contains("cpu_affinity = [1023]"),
+        msg.starts_with("floe-drive not started: cpu_affinity = [1023] refused: "),
         "{msg}"
     );
 }

@@ -219,9 +219,10 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
                 runs[m].push(l);
             }
         }
-        let mut lock: Vec<Option<pipeline::Lockstep>> =
-            runs.into_iter().map(pipeline::median_run).collect();
-        lock.resize(4, None);
+        // in the order of `modes`; the pinned two are `None` when they did not run
+        let mut medians = runs.into_iter().map(pipeline::median_run);
+        let mut next = || medians.next().flatten();
+        let (event_lock, poll_lock, event_pinned, poll_pinned) = (next(), next(), next(), next());
         let mut e2e = Vec::new();
         for busy in [false, true] {
             check(stop)?;
@@ -248,10 +249,6 @@ fn run_inner(args: &Args, stop: &Shutdown) -> Result<Report, String> {
             .map_err(|e| format!("pipeline in-process: {e}"))?;
         let in_process = one.ticks_per_s;
         eprintln!("floe bench: pipeline in one process (no IPC): {in_process:.0} ticks/s");
-        let poll_pinned = lock.pop().flatten();
-        let event_pinned = lock.pop().flatten();
-        let poll_lock = lock.pop().flatten();
-        let event_lock = lock.pop().flatten();
         report.memory = event_lock.as_ref().map(|l| l.memory.clone());
         report.pipeline = Some(PipelineFigures {
             lockstep_ticks_per_s: event_lock.as_ref().map(|l| l.ticks_per_s),

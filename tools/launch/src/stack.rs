@@ -117,8 +117,12 @@ pub enum StackError {
     BinaryNotFound { binary: &'static str },
     #[error(transparent)]
     Process(#[from] ProcessError),
-    #[error("{node} not started: {line}")]
-    Pinning { node: Node, line: String },
+    #[error("{node} not started: {setting} refused: {reason}")]
+    Pinning {
+        node: Node,
+        setting: String,
+        reason: String,
+    },
     #[error("cannot watch the stack's topics: {0}")]
     Watch(#[from] NodeCreateError),
     #[error("{node} was not ready within {timeout:?} (no publisher on {topic})")]
@@ -488,10 +492,20 @@ impl Stack {
         };
         match crate::rt::spawn(node.binary(), &mut cmd, &settings)? {
             (Some(p), _) => Ok(p),
-            (None, outcome) => Err(StackError::Pinning {
-                node,
-                line: outcome.line(node.binary()),
-            }),
+            (None, outcome) => {
+                let refusal = outcome
+                    .fatal()
+                    .cloned()
+                    .unwrap_or_else(|| crate::rt::Refusal {
+                        setting: format!("cpu_affinity = {cpus:?}"),
+                        reason: "the process did not start".into(),
+                    });
+                Err(StackError::Pinning {
+                    node,
+                    setting: refusal.setting,
+                    reason: refusal.reason,
+                })
+            }
         }
     }
 
