@@ -133,3 +133,19 @@ fn construct(bencher: Bencher) {
     let s = Scenario::load("paper-case1").unwrap();
     bencher.bench_local(|| slam(&s));
 }
+
+/// A whole scan into the grid (`ScrollingGrid::integrate_scan`) with the polar sweep out to
+/// each radius (metres), the beams traced beyond it.
+#[divan::bench(args = [1.25, 1.75, 2.25, 2.75])]
+fn integrate_radius(bencher: Bencher, radius: f32) {
+    let (s, ticks) = recorded();
+    let mut params = *slam(&s).grid().params();
+    params.near_radius_m = radius;
+    let mut grid = ScrollingGrid::new(params, s.start.x, s.start.y);
+    let mut k = 0;
+    bencher.bench_local(|| {
+        k = (k + 1) % ticks.len();
+        let (scan, pose) = &ticks[k];
+        grid.integrate_scan(black_box(scan), black_box(*pose), &s.lidar)
+    });
+}
