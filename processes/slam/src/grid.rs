@@ -32,6 +32,12 @@
 //!   robot's sub-cell position) from where they leave the disk, eight at a time side by side
 //!   (vector lanes); the cells are the same as one beam at a time, and so is the grid, bit
 //!   for bit (the order of the free updates does not matter).
+//! - **Two builds of the loops**: on x86-64 the sweep and the traversals are compiled for the
+//!   baseline (SSE2: four lanes of 32 bits) and for AVX2 (eight), and the first scan picks the
+//!   AVX2 version where the CPU has it (the `multiversion` crate, no `unsafe` here). Their
+//!   arithmetic is IEEE additions, multiplications, divisions, square roots, comparisons and
+//!   selects, with no fused multiply-add (Rust never forms one unasked), so both give the
+//!   same grid bit for bit. Elsewhere (the robot's aarch64) the baseline is the one build.
 //!
 //! ```
 //! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
@@ -519,36 +525,12 @@ impl ScrollingGrid {
             return;
         }
         self.pending = false;
-        let FarPart {
-            ref length,
-            sensor: (sx, sy),
-            sin_cos: (s, c),
-            radius_cells,
-            free,
-        } = *self.far;
-        let (cells, marks) = (&mut *self.cells, &mut *self.updated);
-        let mut block = [Dda::EMPTY; LANES];
-        let mut n = 0;
-        for (i, &length) in length.iter().enumerate() {
-            if length.is_nan() {
-                continue;
-            }
-            let (dx, dy) = rotate(self.directions[i], (s, c));
-            let (start, end) = (radius_cells, length.abs());
-            block[n] = Dda::new(
-                sx + dx * start,
-                sy + dy * start,
-                sx + dx * end,
-                sy + dy * end,
-                length < 0.0,
-            );
-            n += 1;
-            if n == LANES {
-                run_lanes(&block, |k| free.apply(cells, marks, k));
-                n = 0;
-            }
-        }
-        run_lanes(&block[..n], |k| free.apply(cells, marks, k));
+        trace_far(
+            &self.far,
+            &self.directions,
+            &mut self.cells,
+            &mut self.updated,
+        );
     }
 
     /// Whether part of the last scan is still to be integrated ([`ScrollingGrid::finish_scan`]).
@@ -571,6 +553,51 @@ impl ScrollingGrid {
 #[inline]
 fn rotate((x, y): (f32, f32), (s, c): (f32, f32)) -> (f32, f32) {
     (c * x - s * y, s * x + c * y)
+}
+
+/// Pass 3 of a scan ([`ScrollingGrid::finish_scan`]): every beam of `far` traced from the
+/// disk's edge to its end, eight at a time ([`run_lanes`]), freeing the cells it crosses.
+///
+/// Compiled twice on x86-64, for the baseline (SSE2) and for AVX2 (picked at run time, once):
+/// eight lanes of `i32`/`f32` are one AVX2 register and two SSE2 ones. Both versions compute
+/// the same bits: the lanes' arithmetic is IEEE additions, comparisons and selects (no fused
+/// multiply-add, which Rust never forms on its own).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn trace_far(
+    far: &FarPart,
+    directions: &[(f32, f32); SCAN_BEAMS],
+    cells: &mut [i8; GRID_CELLS],
+    marks: &mut UpdateMarks,
+) {
+    let FarPart {
+        ref length,
+        sensor: (sx, sy),
+        sin_cos: (s, c),
+        radius_cells,
+        free,
+    } = *far;
+    let mut block = [Dda::EMPTY; LANES];
+    let mut n = 0;
+    for (i, &length) in length.iter().enumerate() {
+        if length.is_nan() {
+            continue;
+        }
+        let (dx, dy) = rotate(directions[i], (s, c));
+        let (start, end) = (radius_cells, length.abs());
+        block[n] = Dda::new(
+            sx + dx * start,
+            sy + dy * start,
+            sx + dx * end,
+            sy + dy * end,
+            length < 0.0,
+        );
+        n += 1;
+        if n == LANES {
+            run_lanes(&block, |k| free.apply(cells, marks, k));
+            n = 0;
+        }
+    }
+    run_lanes(&block[..n], |k| free.apply(cells, marks, k));
 }
 
 /// Index of local cell `(ix, iy)` into the cell array, `None` outside.
@@ -652,7 +679,9 @@ impl FreeUpdate {
 /// bearing per cell, in place of the many traversals that cross every cell near the robot:
 /// within 1.43 m the beams are less than half a 0.05 m cell apart, so nearly every cell
 /// there is crossed by several of them. The extra cell overlaps the traversals starting on
-/// the radius, so that no cell falls between the two.
+/// the radius, so that no cell falls between the two. Compiled for the baseline and for AVX2,
+/// as [`trace_far`] (the same bits either way: no fused multiply-add).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 fn sweep_near(
     cells: &mut [i8; GRID_CELLS],
     marks: &mut UpdateMarks,
@@ -838,6 +867,9 @@ impl Dda {
     }
 }
 
+// `run_lanes`'s one-comparison grid test
+const _: () = assert!(W == H && W.is_power_of_two());
+
 /// Traversals [`run_lanes`] steps side by side.
 const LANES: usize = 8;
 
@@ -851,6 +883,7 @@ const NO_CELL: u32 = u32::MAX;
 /// make the same selects side by side, in vector lanes. The cells of the beams are visited
 /// interleaved, which changes nothing for a free update (each cell is updated at most once
 /// per scan).
+#[inline(always)]
 fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
     let mut cx = [0i32; LANES];
     let mut cy = [0i32; LANES];
@@ -864,7 +897,6 @@ fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
     let mut t_delta_y = [0f32; LANES];
     // masks: 0 or !0
     let mut include_end = [0u32; LANES];
-    let mut at_new = [0u32; LANES];
     let mut active = [0u32; LANES];
     for (l, d) in block.iter().enumerate().take(LANES) {
         (cx[l], cy[l], step_x[l], step_y[l]) = (d.cx, d.cy, d.step_x, d.step_y);
@@ -872,16 +904,18 @@ fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
         (t_max_x[l], t_max_y[l]) = (d.t_max_x, d.t_max_y);
         (t_delta_x[l], t_delta_y[l]) = (d.t_delta_x, d.t_delta_y);
         include_end[l] = mask(d.include_end);
-        at_new[l] = mask(!d.done);
         active[l] = mask(!d.done);
     }
     let mut cell = [NO_CELL; LANES];
     loop {
         for l in 0..LANES {
-            let in_grid = mask(((cx[l] as u32) < W as u32) & ((cy[l] as u32) < H as u32));
+            // one comparison for both axes: the grid is square, its side a power of two, and a
+            // negative index wraps to a huge one
+            let in_grid = mask((cx[l] as u32 | cy[l] as u32) < W as u32);
             let at_end = mask((rem_x[l] | rem_y[l]) == 0);
-            // the current cell: visited if new, and the end cell only if included
-            let visits = active[l] & in_grid & at_new[l] & (!at_end | include_end[l]);
+            // the current cell (a lane still active has just stepped into it): visited, the
+            // end cell only if included
+            let visits = active[l] & in_grid & (!at_end | include_end[l]);
             let index = (cy[l] as u32)
                 .wrapping_mul(W as u32)
                 .wrapping_add(cx[l] as u32);
@@ -898,7 +932,6 @@ fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
             t_max_y[l] += f32::from_bits(t_delta_y[l].to_bits() & gy);
             rem_x[l] = rem_x[l].wrapping_add(gx); // adding !0 subtracts 1
             rem_y[l] = rem_y[l].wrapping_add(gy);
-            at_new[l] = go;
             active[l] = go;
         }
         for &k in &cell {
