@@ -49,7 +49,12 @@
 use sim::geometry::Pose2;
 use sim::lidar::{LidarParams, SCAN_BEAMS, beam_directions};
 
+use shared_types::{GRID_CELLS, GRID_H, GRID_W};
+
 use crate::grid::{ScrollingGrid, probability};
+
+const W: usize = GRID_W;
+const H: usize = GRID_H;
 
 /// How [`ScanMatcher::refine`] searches and when it trusts the result.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -167,24 +172,33 @@ impl ScanMatcher {
             let mut h = [[0.0f64; 3]; 3];
             let mut b = [0.0f64; 3];
             points = 0;
-            for &(qx, qy) in hits {
-                let (rx, ry) = (c * qx - s * qy, s * qx + c * qy);
-                let Some((m, gx, gy)) = self.sample(grid, tx + rx, ty + ry) else {
-                    continue;
-                };
-                points += 1;
-                // d S / d theta = (-ry, rx)
-                let j = [f64::from(gx), f64::from(gy), f64::from(gy * rx - gx * ry)];
-                let r = f64::from(1.0 - m);
-                // the upper triangle only (h is symmetric; mirrored after the sum)
-                h[0][0] += j[0] * j[0];
-                h[0][1] += j[0] * j[1];
-                h[0][2] += j[0] * j[2];
-                h[1][1] += j[1] * j[1];
-                h[1][2] += j[1] * j[2];
-                h[2][2] += j[2] * j[2];
-                for (bk, &jk) in b.iter_mut().zip(&j) {
-                    *bk += jk * r;
+            for block in hits.chunks(LANES) {
+                let lanes = Lanes::sample(&self.occupancy, grid.cells(), block, (s, c), (tx, ty));
+                for l in 0..block.len() {
+                    if !lanes.inside[l] {
+                        continue;
+                    }
+                    let (m, gx, gy, rx, ry) = (
+                        lanes.m[l],
+                        lanes.gx[l],
+                        lanes.gy[l],
+                        lanes.rx[l],
+                        lanes.ry[l],
+                    );
+                    points += 1;
+                    // d S / d theta = (-ry, rx)
+                    let j = [f64::from(gx), f64::from(gy), f64::from(gy * rx - gx * ry)];
+                    let r = f64::from(1.0 - m);
+                    // the upper triangle only (h is symmetric; mirrored after the sum)
+                    h[0][0] += j[0] * j[0];
+                    h[0][1] += j[0] * j[1];
+                    h[0][2] += j[0] * j[2];
+                    h[1][1] += j[1] * j[1];
+                    h[1][2] += j[1] * j[2];
+                    h[2][2] += j[2] * j[2];
+                    for (bk, &jk) in b.iter_mut().zip(&j) {
+                        *bk += jk * r;
+                    }
                 }
             }
             if points < self.params.min_points {
@@ -227,29 +241,82 @@ impl ScanMatcher {
             accepted: true,
         }
     }
+}
 
-    /// Occupancy probability at grid-local point `(x, y)` (cells), bilinear between cell
-    /// centres, and its gradient (per cell); `None` outside the grid.
-    #[inline]
-    fn sample(&self, grid: &ScrollingGrid, x: f32, y: f32) -> Option<(f32, f32, f32)> {
-        let (u, v) = (x - 0.5, y - 0.5);
-        if !(u >= 0.0 && v >= 0.0) {
-            return None; // also NaN
+/// Hits [`Lanes::sample`] takes at a time.
+const LANES: usize = 8;
+
+/// Up to [`LANES`] hits placed at a pose and sampled in the map: where each lands (robot
+/// frame turned, in cells), whether it lands inside the grid, and the occupancy probability
+/// there, bilinear between cell centres, with its gradient (per cell).
+struct Lanes {
+    rx: [f32; LANES],
+    ry: [f32; LANES],
+    inside: [bool; LANES],
+    m: [f32; LANES],
+    gx: [f32; LANES],
+    gy: [f32; LANES],
+}
+
+impl Lanes {
+    /// Samples `hits` (robot frame, cells; at most [`LANES`]) placed at heading sine and
+    /// cosine `(s, c)` and grid-local position `(tx, ty)`. The arithmetic runs lane by lane
+    /// in loops of their own (vector lanes), apart from the table reads between them; each
+    /// lane computes what one hit at a time computed, operation for operation. Compiled for
+    /// the baseline and for AVX2, chosen at run time (see the grid module: the same bits
+    /// either way). The sums over the hits stay in the hits' order, in f64, outside.
+    #[multiversion::multiversion(targets("x86_64+avx2"))]
+    fn sample(
+        occupancy: &[f32; 256],
+        cells: &[i8; GRID_CELLS],
+        hits: &[(f32, f32)],
+        (s, c): (f32, f32),
+        (tx, ty): (f32, f32),
+    ) -> Lanes {
+        let mut q = [(0.0f32, 0.0f32); LANES];
+        q[..hits.len()].copy_from_slice(&hits[..hits.len().min(LANES)]);
+        let mut out = Lanes {
+            rx: [0.0; LANES],
+            ry: [0.0; LANES],
+            inside: [false; LANES],
+            m: [0.0; LANES],
+            gx: [0.0; LANES],
+            gy: [0.0; LANES],
+        };
+        let mut fx = [0.0f32; LANES];
+        let mut fy = [0.0f32; LANES];
+        let mut k = [0usize; LANES];
+        for l in 0..LANES {
+            let (qx, qy) = q[l];
+            let (rx, ry) = (c * qx - s * qy, s * qx + c * qy);
+            let (u, v) = ((tx + rx) - 0.5, (ty + ry) - 0.5);
+            // the cell below and left, and the one beyond it, both in the grid (false for
+            // NaN); `u < W - 1` is `(u as usize) + 1 < W` for u >= 0
+            let inside = (u >= 0.0) & (v >= 0.0) & (u < (W - 1) as f32) & (v < (H - 1) as f32);
+            let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+            let (i, j) = (u as i32, v as i32);
+            (fx[l], fy[l]) = (u - i as f32, v - j as f32);
+            k[l] = j as usize * W + i as usize;
+            (out.rx[l], out.ry[l], out.inside[l]) = (rx, ry, inside);
         }
-        let (i, j) = (u as usize, v as usize);
-        if i + 1 >= grid.width() || j + 1 >= grid.height() {
-            return None;
+        let at = |k: usize| occupancy[cells[k] as u8 as usize];
+        let mut corners = [[0.0f32; 4]; LANES];
+        for (corner, &k) in corners.iter_mut().zip(&k) {
+            *corner = [at(k), at(k + 1), at(k + W), at(k + W + 1)];
         }
-        let (fx, fy) = (u - i as f32, v - j as f32);
-        let cells = grid.cells();
-        let k = j * grid.width() + i;
-        let at = |k: usize| self.occupancy[cells[k] as u8 as usize];
-        let w = grid.width();
-        let (m00, m10, m01, m11) = (at(k), at(k + 1), at(k + w), at(k + w + 1));
-        let m = (1.0 - fy) * ((1.0 - fx) * m00 + fx * m10) + fy * ((1.0 - fx) * m01 + fx * m11);
-        let gx = (1.0 - fy) * (m10 - m00) + fy * (m11 - m01);
-        let gy = (1.0 - fx) * (m01 - m00) + fx * (m11 - m10);
-        Some((m, gx, gy))
+        for l in 0..LANES {
+            let [m00, m10, m01, m11] = corners[l];
+            let (fx, fy) = (fx[l], fy[l]);
+            out.m[l] =
+                (1.0 - fy) * ((1.0 - fx) * m00 + fx * m10) + fy * ((1.0 - fx) * m01 + fx * m11);
+            out.gx[l] = (1.0 - fy) * (m10 - m00) + fy * (m11 - m01);
+            out.gy[l] = (1.0 - fx) * (m01 - m00) + fx * (m11 - m10);
+        }
+        // lanes past the hits: not inside
+        for inside in &mut out.inside[hits.len().min(LANES)..] {
+            *inside = false;
+        }
+        out
     }
 }
 
