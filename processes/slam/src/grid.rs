@@ -33,11 +33,11 @@
 //!   (vector lanes); the cells are the same as one beam at a time, and so is the grid, bit
 //!   for bit (the order of the free updates does not matter).
 //! - **Two builds of the loops**: on x86-64 the sweep and the traversals are compiled for the
-//!   baseline (SSE2: four lanes of 32 bits) and for AVX2 (eight), and the first scan picks the
-//!   AVX2 version where the CPU has it (the `multiversion` crate, no `unsafe` here). Their
-//!   arithmetic is IEEE additions, multiplications, divisions, square roots, comparisons and
-//!   selects, with no fused multiply-add (Rust never forms one unasked), so both give the
-//!   same grid bit for bit. Elsewhere (the robot's aarch64) the baseline is the one build.
+//!   baseline (SSE2: four lanes of 32 bits) and for AVX2 (eight), and each function's first
+//!   call picks the AVX2 version where the CPU has it (the `multiversion` crate, no `unsafe`
+//!   here). Their arithmetic is IEEE additions, multiplications, divisions, square roots,
+//!   comparisons, selects and exact conversions, with no fused multiply-add (Rust never forms
+//!   one unasked), so both give the same grid bit for bit. Elsewhere (the robot's aarch64) the baseline is the one build.
 //!
 //! ```
 //! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
@@ -913,8 +913,8 @@ fn run_lanes(block: &[Dda], mut visit: impl FnMut(usize)) {
             // negative index wraps to a huge one
             let in_grid = mask((cx[l] as u32 | cy[l] as u32) < W as u32);
             let at_end = mask((rem_x[l] | rem_y[l]) == 0);
-            // the current cell (a lane still active has just stepped into it): visited, the
-            // end cell only if included
+            // the current cell (an active lane is at a cell it has not visited yet): visited,
+            // the end cell only if included
             let visits = active[l] & in_grid & (!at_end | include_end[l]);
             let index = (cy[l] as u32)
                 .wrapping_mul(W as u32)

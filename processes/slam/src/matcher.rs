@@ -273,8 +273,9 @@ impl Lanes {
         (s, c): (f32, f32),
         (tx, ty): (f32, f32),
     ) -> Lanes {
+        let n = hits.len().min(LANES);
         let mut q = [(0.0f32, 0.0f32); LANES];
-        q[..hits.len()].copy_from_slice(&hits[..hits.len().min(LANES)]);
+        q[..n].copy_from_slice(&hits[..n]);
         let mut out = Lanes {
             rx: [0.0; LANES],
             ry: [0.0; LANES],
@@ -291,7 +292,8 @@ impl Lanes {
             let (rx, ry) = (c * qx - s * qy, s * qx + c * qy);
             let (u, v) = ((tx + rx) - 0.5, (ty + ry) - 0.5);
             // the cell below and left, and the one beyond it, both in the grid (false for
-            // NaN); `u < W - 1` is `(u as usize) + 1 < W` for u >= 0
+            // NaN and infinities); `u < W - 1` is `(u as usize) + 1 < W` for 0 <= u < 2^64
+            // (one hit at a time, a point 2^64 cells away overflowed that sum)
             let inside = (u >= 0.0) & (v >= 0.0) & (u < (W - 1) as f32) & (v < (H - 1) as f32);
             let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
             let (i, j) = (u as i32, v as i32);
@@ -313,7 +315,7 @@ impl Lanes {
             out.gy[l] = (1.0 - fx) * (m01 - m00) + fx * (m11 - m10);
         }
         // lanes past the hits: not inside
-        for inside in &mut out.inside[hits.len().min(LANES)..] {
+        for inside in &mut out.inside[n..] {
             *inside = false;
         }
         out
@@ -346,8 +348,114 @@ fn solve3(h: &[[f64; 3]; 3], b: &[f64; 3]) -> Option<[f64; 3]> {
 mod tests {
     use super::*;
     use crate::grid::GridParams;
+    use sim::rng::{Rng, SeedableRng, SplitMix64, unit};
     use sim::scenario::Scenario;
     use sim::world::World;
+
+    /// One hit at a time, as the matcher sampled before its lanes: the reference
+    /// [`Lanes::sample`] is tested against (`None` outside the grid; a point 2^64 cells
+    /// away, whose index sum overflowed before, is outside too).
+    fn sample_one(
+        occupancy: &[f32; 256],
+        cells: &[i8; GRID_CELLS],
+        x: f32,
+        y: f32,
+    ) -> Option<(f32, f32, f32)> {
+        let (u, v) = (x - 0.5, y - 0.5);
+        if !(u >= 0.0 && v >= 0.0) {
+            return None;
+        }
+        let (i, j) = (u as usize, v as usize);
+        if i.checked_add(1)? >= W || j.checked_add(1)? >= H {
+            return None;
+        }
+        let (fx, fy) = (u - i as f32, v - j as f32);
+        let k = j * W + i;
+        let at = |k: usize| occupancy[cells[k] as u8 as usize];
+        let (m00, m10, m01, m11) = (at(k), at(k + 1), at(k + W), at(k + W + 1));
+        let m = (1.0 - fy) * ((1.0 - fx) * m00 + fx * m10) + fy * ((1.0 - fx) * m01 + fx * m11);
+        let gx = (1.0 - fy) * (m10 - m00) + fy * (m11 - m01);
+        let gy = (1.0 - fx) * (m01 - m00) + fx * (m11 - m10);
+        Some((m, gx, gy))
+    }
+
+    #[test]
+    fn lanes_sample_what_one_hit_at_a_time_samples() {
+        let matcher = ScanMatcher::new(MatchParams::default());
+        let mut rng = SplitMix64::seed_from_u64(7);
+        let mut cells = [0i8; GRID_CELLS];
+        for c in cells.iter_mut() {
+            *c = (rng.next_u64() >> 56) as u8 as i8;
+        }
+        let edge = (W - 1) as f32 + 0.5; // u = W - 1: the first point outside
+        let specials = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            0.49999997,
+            edge,
+            edge - 1e-4,
+            1e30,
+            -1e30,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            127.3,
+            254.999,
+        ];
+        let mut hits = Vec::new();
+        for &a in &specials {
+            for &b in &specials {
+                hits.push((a, b));
+            }
+        }
+        for _ in 0..2000 {
+            hits.push((unit(&mut rng) * 300.0 - 20.0, unit(&mut rng) * 300.0 - 20.0));
+        }
+        let poses = [
+            (0.0f32, 1.0f32, 0.0f32, 0.0f32),
+            (0.6, 0.8, 3.25, -1.5),
+            (0.0, 1.0, 1e30, 0.0),
+        ];
+        let mut compared = 0;
+        for &(s, c, tx, ty) in &poses {
+            // every block length from 1 to LANES
+            let mut rest = &hits[..];
+            let mut len = 1;
+            while !rest.is_empty() {
+                let (block, tail) = rest.split_at(len.min(rest.len()));
+                let lanes = Lanes::sample(&matcher.occupancy, &cells, block, (s, c), (tx, ty));
+                for (l, &(qx, qy)) in block.iter().enumerate() {
+                    let (rx, ry) = (c * qx - s * qy, s * qx + c * qy);
+                    let one = sample_one(&matcher.occupancy, &cells, tx + rx, ty + ry);
+                    assert_eq!(lanes.inside[l], one.is_some(), "{qx} {qy} at {tx} {ty}");
+                    if let Some((m, gx, gy)) = one {
+                        let got = (
+                            lanes.m[l],
+                            lanes.gx[l],
+                            lanes.gy[l],
+                            lanes.rx[l],
+                            lanes.ry[l],
+                        );
+                        assert_eq!(
+                            (got.0.to_bits(), got.1.to_bits(), got.2.to_bits()),
+                            (m.to_bits(), gx.to_bits(), gy.to_bits())
+                        );
+                        assert_eq!(
+                            (got.3.to_bits(), got.4.to_bits()),
+                            (rx.to_bits(), ry.to_bits())
+                        );
+                        compared += 1;
+                    }
+                }
+                assert!(lanes.inside[block.len()..].iter().all(|&i| !i));
+                rest = tail;
+                len = len % LANES + 1;
+            }
+        }
+        assert!(compared > 2000, "{compared} hits inside the grid");
+    }
 
     #[test]
     fn solve3_solves_and_refuses_singular_systems() {
