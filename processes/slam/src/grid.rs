@@ -37,7 +37,8 @@
 //!   call picks the AVX2 version where the CPU has it (the `multiversion` crate, no `unsafe`
 //!   here). Their arithmetic is IEEE additions, multiplications, divisions, square roots,
 //!   comparisons, selects and exact conversions, with no fused multiply-add (Rust never forms
-//!   one unasked), so both give the same grid bit for bit. Elsewhere (the robot's aarch64) the baseline is the one build.
+//!   one unasked), so both give the same grid bit for bit. Elsewhere (the robot's aarch64)
+//!   the baseline is the one build.
 //!
 //! ```
 //! use floe_slam::grid::{GridParams, ScrollingGrid, probability};
@@ -560,8 +561,8 @@ fn rotate((x, y): (f32, f32), (s, c): (f32, f32)) -> (f32, f32) {
 ///
 /// Compiled twice on x86-64, for the baseline (SSE2) and for AVX2 (picked at run time, once):
 /// eight lanes of `i32`/`f32` are one AVX2 register and two SSE2 ones. Both versions compute
-/// the same bits: the lanes' arithmetic is IEEE additions, comparisons and selects (no fused
-/// multiply-add, which Rust never forms on its own).
+/// the same bits (see the module doc: IEEE arithmetic, comparisons and selects, no fused
+/// multiply-add).
 #[multiversion::multiversion(targets("x86_64+avx2"))]
 fn trace_far(
     far: &FarPart,
