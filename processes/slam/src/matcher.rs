@@ -178,17 +178,11 @@ impl ScanMatcher {
                     if !lanes.inside[l] {
                         continue;
                     }
-                    let (m, gx, gy, rx, ry) = (
-                        lanes.m[l],
-                        lanes.gx[l],
-                        lanes.gy[l],
-                        lanes.rx[l],
-                        lanes.ry[l],
-                    );
+                    let (gx, gy, rx, ry) = (lanes.gx[l], lanes.gy[l], lanes.rx[l], lanes.ry[l]);
                     points += 1;
                     // d S / d theta = (-ry, rx)
                     let j = [f64::from(gx), f64::from(gy), f64::from(gy * rx - gx * ry)];
-                    let r = f64::from(1.0 - m);
+                    let r = f64::from(1.0 - lanes.m[l]);
                     // the upper triangle only (h is symmetric; mirrored after the sum)
                     h[0][0] += j[0] * j[0];
                     h[0][1] += j[0] * j[1];
