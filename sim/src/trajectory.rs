@@ -50,6 +50,13 @@ impl Trajectories {
         &self.samples[a]
     }
 
+    /// The longest distance the robot's centre travels along any trajectory, metres.
+    pub fn path_length_m(&self) -> f32 {
+        (0..N_ACTIONS)
+            .map(|a| action_twist(a).0.abs() * self.step_s * self.samples[a].len() as f32)
+            .fold(0.0, f32::max)
+    }
+
     pub fn step_s(&self) -> f32 {
         self.step_s
     }

@@ -26,8 +26,9 @@ use crate::kinematics::{DiffDrive, EncoderTicks};
 use crate::lidar::{SCAN_BEAMS, beam_directions};
 use crate::noise::{Noise, Stream};
 use crate::people::Walker;
-use crate::robot::WheelSpeeds;
+use crate::robot::{N_ACTIONS, WheelSpeeds};
 use crate::scenario::Scenario;
+use crate::trajectory::Trajectories;
 
 /// The static obstacles with a bounding-volume hierarchy for ray casts and proximity.
 #[derive(Clone)]
@@ -351,6 +352,57 @@ impl World {
         c
     }
 
+    /// The actions whose trajectory, held from the true pose, brings the footprint into
+    /// contact with a wall, a block or a person where they are now: bit `a` set for action
+    /// `a`. Every `stride`-th sample pose of `trajectories` is tested, and the last one. This
+    /// is the ground truth that the deployed shield estimates from SLAM-lite's map (its
+    /// Priority cells: the footprint swept along the same trajectories); the trainer's shield
+    /// uses it.
+    pub fn blocked_actions(&self, trajectories: &Trajectories, stride: usize) -> u32 {
+        // Every swept point lies within the horizon's path length plus the enclosing
+        // radius of the centre, and the footprint holds the disc of its inner radius: with
+        // more clearance than their difference nothing can be reached.
+        let robot = &self.scenario.robot;
+        let reach = trajectories.path_length_m() + robot.circumscribed_radius();
+        if self.clearance() > reach - robot.inscribed_radius() {
+            return 0;
+        }
+        self.swept_contacts(trajectories, stride)
+    }
+
+    /// [`Self::blocked_actions`] without its shortcut: every action's samples are tested.
+    fn swept_contacts(&self, trajectories: &Trajectories, stride: usize) -> u32 {
+        let robot = &self.scenario.robot;
+        let pose = self.base.pose;
+        let size = Vec2::new(robot.length, robot.width);
+        let stride = stride.max(1);
+        let mut blocked = 0;
+        for a in 0..N_ACTIONS {
+            let samples = trajectories.samples(a);
+            let hit = samples
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| (k + 1) % stride == 0 || k + 1 == samples.len())
+                .any(|(_, &s)| {
+                    let p = Trajectories::to_world(pose, s);
+                    let body = Rect {
+                        center: p.position(),
+                        size,
+                        yaw: p.theta,
+                    };
+                    self.map.collides(&body)
+                        || self
+                            .people
+                            .iter()
+                            .any(|w| rect_disc_distance(&body, w.position(), w.radius) <= 0.0)
+                });
+            if hit {
+                blocked |= 1 << a;
+            }
+        }
+        blocked
+    }
+
     /// Distance from the robot's centre to the goal.
     pub fn distance_to_goal(&self) -> f32 {
         self.base.pose.distance_to(self.scenario.goal)
@@ -460,6 +512,47 @@ noise_std = 0.0
         };
         assert!(!map.collides(&clear));
         assert!((map.clearance(&clear, 12.0) - 0.01).abs() < 1e-4);
+    }
+
+    #[test]
+    fn blocked_actions_are_the_sweeps_that_meet_an_obstacle() {
+        let t = Trajectories::new(crate::trajectory::HORIZON_S, 0.1);
+        // 0.25 m in front of the block's face (x = 5.5): straight ahead meets it within the
+        // horizon, a hard turn (0.1 m radius) stays clear; in the open nothing is blocked.
+        let mut s = open_room();
+        s.start = Pose2::new(4.9, 3.0, 0.0);
+        let near = World::new(&s, 0);
+        let blocked = near.blocked_actions(&t, 1);
+        assert_ne!(blocked & (1 << 2), 0, "{blocked:05b}");
+        assert_eq!(blocked & (1 << 0 | 1 << 4), 0, "{blocked:05b}");
+        assert_eq!(World::new(&open_room(), 0).blocked_actions(&t, 1), 0);
+        // The shortcut on clearance never hides a contact: poses all over a scenario with
+        // walls, blocks and people, and random worlds.
+        use crate::rng::{SeedableRng, SplitMix64, unit};
+        let mut rng = SplitMix64::seed_from_u64(3);
+        let mut scenarios = vec![Scenario::load("paper-case2").unwrap()];
+        scenarios.extend((0..3).map(crate::random_world::generate));
+        let (mut some, mut none) = (0, 0);
+        for base in &scenarios {
+            for k in 0..150u64 {
+                let mut s = base.clone();
+                s.start = Pose2::new(
+                    0.5 + unit(&mut rng) * (s.width - 1.0),
+                    0.5 + unit(&mut rng) * (s.height - 1.0),
+                    (unit(&mut rng) - 0.5) * std::f32::consts::TAU,
+                );
+                let w = World::new(&s, k);
+                for stride in [1, 3] {
+                    let b = w.blocked_actions(&t, stride);
+                    assert_eq!(b, w.swept_contacts(&t, stride), "{:?}", s.start);
+                    if b == 0 { none += 1 } else { some += 1 }
+                }
+            }
+        }
+        assert!(
+            some > 50 && none > 50,
+            "{some} poses with a blocked action, {none} without"
+        );
     }
 
     #[test]

@@ -27,6 +27,11 @@
 //! An environment's transitions carry *n-step returns*: from the observation at step t,
 //! the discounted rewards of steps t..t+n and the observation at t+n, whose value is
 //! discounted by `gamma^n` (fewer steps, and no bootstrap, when the episode ends first).
+//!
+//! The *trainer's shield* (off by default, [`TrainShield`]) replaces a choice whose
+//! trajectory would meet an obstacle, as the deployed shield does, before the environment
+//! steps; with a penalty the replaced choice is also filed as a terminal transition. It
+//! runs in phase A, in each half's own environments, so it changes nothing of the above.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -34,12 +39,14 @@ use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 
 use floe_policy::mlp::{HiddenWeights, Mlp};
+use floe_policy::shield::{ShieldParams, choose};
 use floe_policy::train::{Adam, AdamStep, BATCH, Loss, Workspace, slices, slices_mut, td_grad};
 use serde_json::{Map, Value, json};
 use sim::env::Env;
 use sim::episode::Outcome;
 use sim::observation::OBS_LEN;
 use sim::robot::N_ACTIONS;
+use sim::trajectory::{HORIZON_S, Trajectories};
 
 use crate::episodes::EpisodeSpec;
 use crate::replay::{Replay, Transition};
@@ -52,9 +59,47 @@ use crate::{SplitMix64, below, mix, unit};
 const HALVES: usize = 2;
 const HALF: usize = BATCH / HALVES;
 
+/// The trainer's shield tests every third sample pose of each trajectory (0.3 s apart, and
+/// the last one): SLAM-lite samples them every 0.1 s.
+const TRAJECTORY_STEP_S: f32 = 0.1;
+const SHIELD_STRIDE: usize = 3;
+
 /// The most environments (`--envs`) and the longest n-step return (`--n-step`).
 pub const MAX_ENVS: usize = 64;
 pub const MAX_N_STEP: usize = 16;
+
+/// Which of the learner's choices the trainer's shield may replace (see
+/// [`DqnConfig::shield`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrainShield {
+    /// None: the network learns without a shield (the deployed shield is still on in
+    /// validation and evaluation).
+    Off,
+    /// Only the exploring (random) choices: exploration does not end episodes in walls,
+    /// the network's own choices still meet their outcome.
+    Explore,
+    /// Every choice, as deployed.
+    All,
+}
+
+impl TrainShield {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::Explore => "explore",
+            Self::All => "all",
+        }
+    }
+
+    /// Whether a choice (`explore`: a random one) may be replaced.
+    pub fn replaces(self, explore: bool) -> bool {
+        match self {
+            Self::Off => false,
+            Self::Explore => explore,
+            Self::All => true,
+        }
+    }
+}
 
 /// The DQN's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,6 +134,16 @@ pub struct DqnConfig {
     /// network's weights, updated by this fraction every update (0: the online network
     /// itself, the paper's).
     pub average: f32,
+    /// The trainer's shield: which chosen actions whose trajectory would meet an obstacle
+    /// (the simulator's ground truth, [`sim::world::World::blocked_actions`]) are replaced
+    /// as the deployed shield replaces them, the replacement being what the environment
+    /// steps and the replay files.
+    pub shield: TrainShield,
+    /// How far ahead the trainer's shield looks, seconds (the deployed shield: 3 s).
+    pub shield_horizon_s: f32,
+    /// With the trainer's shield: a replaced choice is also filed as a terminal transition
+    /// with this penalty (200 is a collision's; 0: not filed).
+    pub shield_penalty: f32,
 }
 
 impl Default for DqnConfig {
@@ -119,6 +174,9 @@ impl Default for DqnConfig {
             n_step: 5,
             lr_final: 0.1,
             average: 0.0,
+            shield: TrainShield::Off,
+            shield_horizon_s: HORIZON_S,
+            shield_penalty: 0.0,
         }
     }
 }
@@ -144,6 +202,9 @@ impl DqnConfig {
             "env_steps_per_update": self.envs as u64 * self.update_every.max(1),
             "validation_seeds": self.validation_seeds,
             "progress_shaping": self.shaping.as_str(),
+            "training_shield": self.shield.as_str(),
+            "training_shield_horizon_s": self.shield_horizon_s,
+            "training_shield_penalty": self.shield_penalty,
         }))
     }
 
@@ -166,6 +227,8 @@ struct Shared {
     replay: Replay,
     batch: [usize; BATCH],
     has_batch: bool,
+    /// The five actions' trajectories, for the trainer's shield.
+    trajectories: Trajectories,
 }
 
 /// The last `n` steps of an environment whose return is not complete yet.
@@ -233,6 +296,7 @@ struct Slot {
     /// Whether the slot has stepped this round (it has an episode).
     stepped: bool,
     finished: Option<Outcome>,
+    extra: Option<Transition>,
 }
 
 /// The environments and the minibatch half one thread works on.
@@ -244,6 +308,8 @@ struct Half {
     grads: Mlp,
     has_grad: bool,
     loss: f32,
+    /// Choices the trainer's shield replaced in this half's environments.
+    replaced: u64,
 }
 
 impl Half {
@@ -256,6 +322,7 @@ impl Half {
             grads: Mlp::zeros(),
             has_grad: false,
             loss: 0.0,
+            replaced: 0,
         }
     }
 }
@@ -307,16 +374,48 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
         if slot.finished.is_some() {
             continue; // no next episode: the run is ending
         }
-        let action = if unit(&mut slot.rng) < slot.epsilon {
+        let explore = unit(&mut slot.rng) < slot.epsilon;
+        let mut scores = None;
+        let mut action = if explore {
             below(&mut slot.rng, N_ACTIONS)
         } else {
-            argmax(&shared.online.forward(&slot.obs))
+            let q = shared.online.forward(&slot.obs);
+            scores = Some(q);
+            argmax(&q)
         };
+        if cfg.shield.replaces(explore) {
+            let blocked = slot
+                .env
+                .world()
+                .blocked_actions(&shared.trajectories, SHIELD_STRIDE);
+            if blocked & (1 << action) != 0 {
+                half.replaced += 1;
+                if cfg.shield_penalty > 0.0 {
+                    // The choice is filed as if it had collided (the failure reward, no
+                    // bootstrap): the network learns to need the shield less.
+                    slot.extra = Some(Transition {
+                        obs: slot.obs,
+                        next_obs: slot.obs,
+                        reward: -cfg.shield_penalty * cfg.reward_scale,
+                        discount: 0.0,
+                        action: action as u8,
+                    });
+                }
+                let q = scores.unwrap_or_else(|| shared.online.forward(&slot.obs));
+                let priority =
+                    std::array::from_fn(|a| f32::from(u8::from(blocked & (1 << a) != 0)));
+                action = choose(&q, &priority, Some(ShieldParams::default())).0;
+            }
+        }
         let step = slot.env.step(action);
         let reward = slot.shaper.reward(&slot.env, &step) * cfg.reward_scale;
         slot.out.clear();
         let filed = (slot.obs, action as u8, reward);
         slot.nstep.push(filed, &step.obs, step.done, &mut slot.out);
+        if let Some(t) = slot.extra.take() {
+            // after the step's own transitions, in the same order on one or two threads
+            slot.out.push(t);
+        }
         slot.ep_return += step.reward;
         slot.ep_steps += 1;
         slot.obs = step.obs;
@@ -565,6 +664,11 @@ pub struct Dqn<'c> {
 }
 
 impl<'c> Dqn<'c> {
+    /// Choices the trainer's shield has replaced so far (0 with it off).
+    pub fn shield_replacements(&self) -> u64 {
+        self.halves.iter().map(|h| h.replaced).sum()
+    }
+
     /// A fresh learner: the online and target networks seeded from `cfg.schedule.seed`.
     pub fn new(cfg: &'c DqnConfig) -> Self {
         let net = Mlp::new_seeded(mix(cfg.schedule.seed, 0x0E7));
@@ -577,6 +681,7 @@ impl<'c> Dqn<'c> {
                 replay: Replay::new(cfg.replay_capacity),
                 batch: [0; BATCH],
                 has_batch: false,
+                trajectories: Trajectories::new(cfg.shield_horizon_s, TRAJECTORY_STEP_S),
             }),
             adam: Adam::new(cfg.learning_rate),
             averaged,
@@ -634,6 +739,7 @@ impl Algorithm for Dqn<'_> {
             nstep,
             stepped: false,
             finished: None,
+            extra: None,
         });
     }
 
@@ -704,6 +810,7 @@ impl Algorithm for Dqn<'_> {
             self.loss_ema = 0.999 * self.loss_ema + 0.001 * loss;
         }
         let per_half = cfg.envs_per_half();
+        let replaced = self.shield_replacements();
         for lane in 0..per_half * HALVES {
             let (h, k) = (lane / per_half, lane % per_half);
             let Some(slot) = self.halves[h].slots.get_mut(k) else {
@@ -715,7 +822,10 @@ impl Algorithm for Dqn<'_> {
             slot.stepped = false;
             session.count_steps(1);
             if let Some(outcome) = slot.finished {
-                let extra = format!("  loss {:.4}  updates {}", self.loss_ema, self.updates);
+                let mut extra = format!("  loss {:.4}  updates {}", self.loss_ema, self.updates);
+                if self.cfg.shield != TrainShield::Off {
+                    extra.push_str(&format!("  shield replaced {replaced}"));
+                }
                 let finished = Finished {
                     label: &slot.label,
                     outcome,

@@ -40,6 +40,23 @@ pub enum ShapingArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrainShieldArg {
+    Off,
+    Explore,
+    All,
+}
+
+impl From<TrainShieldArg> for crate::dqn::TrainShield {
+    fn from(s: TrainShieldArg) -> Self {
+        match s {
+            TrainShieldArg::Off => Self::Off,
+            TrainShieldArg::Explore => Self::Explore,
+            TrainShieldArg::All => Self::All,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LossArg {
     Huber,
     Mse,
@@ -138,6 +155,15 @@ pub struct Args {
     /// DQN: plain DQN targets instead of Double DQN.
     #[arg(long)]
     pub no_double: bool,
+    /// DQN: the trainer's shield replaces a choice whose trajectory would meet an obstacle (the simulator's ground truth), as the deployed shield does: off, explore (random choices only) or all.
+    #[arg(long, value_enum, default_value = "off")]
+    pub train_shield: TrainShieldArg,
+    /// DQN: how far ahead the trainer's shield looks, seconds.
+    #[arg(long, default_value_t = sim::trajectory::HORIZON_S)]
+    pub train_shield_horizon: f32,
+    /// DQN: a choice the trainer's shield replaces is also filed as a terminal transition with this penalty (200 is a collision's; 0: not filed).
+    #[arg(long, default_value_t = 0.0)]
+    pub train_shield_penalty: f32,
     /// DQN: rewards are scaled by this for learning.
     #[arg(long, default_value_t = 0.1)]
     pub reward_scale: f32,
@@ -171,6 +197,8 @@ impl Args {
         check("alpha", self.alpha, 1e-6, 1.0)?;
         check("lr-final", self.lr_final, 0.0, 1.0)?;
         check("average", self.average, 0.0, 1.0)?;
+        check("train-shield-horizon", self.train_shield_horizon, 0.1, 10.0)?;
+        check("train-shield-penalty", self.train_shield_penalty, 0.0, 1e4)?;
         check("reward-scale", self.reward_scale, 1e-6, 1e6)?;
         if let Some(d) = self.eps_decay {
             check("eps-decay", d, 0.0, 1.0)?;

@@ -2,7 +2,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use floe_learn::dqn::{Dqn, DqnConfig};
+use floe_learn::dqn::{Dqn, DqnConfig, TrainShield};
 use floe_learn::episodes::{Mix, StartParams};
 use floe_learn::ql::{Ql, QlConfig};
 use floe_learn::run::{Validation, save_policy};
@@ -177,6 +177,38 @@ fn the_full_learner_is_the_same_on_one_thread_and_two() {
     assert_eq!(one.stats.env_steps, two.stats.env_steps);
     // Six environments step per round and a round makes at most one update.
     assert!(one.updates > 0 && one.updates < one.stats.env_steps);
+}
+
+/// The trainer's shield (every choice, with the penalty's extra transitions): it replaces
+/// choices in the room, and the result does not depend on the thread count.
+#[test]
+fn the_trainers_shield_replaces_choices_the_same_on_one_thread_and_two() {
+    let mut cfg = tiny_cfg(1);
+    cfg.schedule.episodes = 8;
+    cfg.envs = 4;
+    cfg.shield = TrainShield::All;
+    cfg.shield_penalty = 200.0;
+    let run = |cfg: &DqnConfig| {
+        let mut dqn = Dqn::new(cfg);
+        let trained = train_quietly(&mut dqn, &cfg.schedule);
+        (trained, dqn.shield_replacements())
+    };
+    let (one, replaced) = run(&cfg);
+    let (two, replaced_two) = run(&DqnConfig {
+        threads: 2,
+        ..cfg.clone()
+    });
+    assert!(replaced > 0, "the shield never replaced a choice");
+    assert_eq!(replaced, replaced_two);
+    assert_eq!(one.last.params(), two.last.params());
+    assert_eq!(one.stats.env_steps, two.stats.env_steps);
+    // Off, nothing is replaced and the run is another one.
+    let (off, none) = run(&DqnConfig {
+        shield: TrainShield::Off,
+        ..cfg
+    });
+    assert_eq!(none, 0);
+    assert_ne!(off.last.params(), one.last.params());
 }
 
 #[test]
