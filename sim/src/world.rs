@@ -354,10 +354,11 @@ impl World {
 
     /// The actions whose trajectory, held from the true pose, brings the footprint into
     /// contact with a wall, a block or a person where they are now: bit `a` set for action
-    /// `a`. Every `stride`-th sample pose of `trajectories` is tested, and the last one. This
-    /// is the ground truth that the deployed shield estimates from SLAM-lite's map (its
-    /// Priority cells: the footprint swept along the same trajectories); the trainer's shield
-    /// uses it.
+    /// `a`. Every `stride`-th sample pose of `trajectories` is tested, and the last one (with
+    /// a stride above 1 a thin obstacle can fall between two tested poses of a hard turn).
+    /// It is what the deployed shield estimates from SLAM-lite's map (its Priority cells: the
+    /// footprint swept along the same trajectories), from the simulator's true positions;
+    /// the trainer's shield uses it.
     pub fn blocked_actions(&self, trajectories: &Trajectories, stride: usize) -> u32 {
         // Every swept point lies within the horizon's path length plus the enclosing
         // radius of the centre, and the footprint holds the disc of its inner radius: with
@@ -532,7 +533,7 @@ noise_std = 0.0
         let mut rng = SplitMix64::seed_from_u64(3);
         let mut scenarios = vec![Scenario::load("paper-case2").unwrap()];
         scenarios.extend((0..3).map(crate::random_world::generate));
-        let (mut some, mut none) = (0, 0);
+        let (mut some, mut none, mut skipped) = (0, 0, 0);
         for base in &scenarios {
             for k in 0..150u64 {
                 let mut s = base.clone();
@@ -542,6 +543,11 @@ noise_std = 0.0
                     (unit(&mut rng) - 0.5) * std::f32::consts::TAU,
                 );
                 let w = World::new(&s, k);
+                let r = &s.robot;
+                let bound = t.path_length_m() + r.circumscribed_radius() - r.inscribed_radius();
+                if w.clearance() > bound {
+                    skipped += 1; // the shortcut answers
+                }
                 for stride in [1, 3] {
                     let b = w.blocked_actions(&t, stride);
                     assert_eq!(b, w.swept_contacts(&t, stride), "{:?}", s.start);
@@ -553,6 +559,7 @@ noise_std = 0.0
             some > 50 && none > 50,
             "{some} poses with a blocked action, {none} without"
         );
+        assert!(skipped > 50, "the shortcut answered {skipped} of 600 poses");
     }
 
     #[test]

@@ -59,9 +59,11 @@ use crate::{SplitMix64, below, mix, unit};
 const HALVES: usize = 2;
 const HALF: usize = BATCH / HALVES;
 
-/// The trainer's shield tests every third sample pose of each trajectory (0.3 s apart, and
-/// the last one): SLAM-lite samples them every 0.1 s.
+/// The trainer's shield's trajectories are sampled every 0.1 s, as SLAM-lite's are.
 const TRAJECTORY_STEP_S: f32 = 0.1;
+/// The trainer's shield tests every third sample pose (0.3 s apart) and the last one: a
+/// third of the cost, at the price that a thin wall end or a person's edge can fall
+/// between two tested poses of a hard turn.
 const SHIELD_STRIDE: usize = 3;
 
 /// The most environments (`--envs`) and the longest n-step return (`--n-step`).
@@ -75,8 +77,9 @@ pub enum TrainShield {
     /// None: the network learns without a shield (the deployed shield is still on in
     /// validation and evaluation).
     Off,
-    /// Only the exploring (random) choices: exploration does not end episodes in walls,
-    /// the network's own choices still meet their outcome.
+    /// Only the exploring (random) choices, so that exploration seldom ends an episode in
+    /// a wall; the network's own choices still meet their outcome. A replaced random
+    /// choice becomes the network's best free one.
     Explore,
     /// Every choice, as deployed.
     All,
@@ -296,7 +299,6 @@ struct Slot {
     /// Whether the slot has stepped this round (it has an episode).
     stepped: bool,
     finished: Option<Outcome>,
-    extra: Option<Transition>,
 }
 
 /// The environments and the minibatch half one thread works on.
@@ -376,6 +378,7 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
         }
         let explore = unit(&mut slot.rng) < slot.epsilon;
         let mut scores = None;
+        let mut penalised = None;
         let mut action = if explore {
             below(&mut slot.rng, N_ACTIONS)
         } else {
@@ -391,9 +394,9 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
             if blocked & (1 << action) != 0 {
                 half.replaced += 1;
                 if cfg.shield_penalty > 0.0 {
-                    // The choice is filed as if it had collided (the failure reward, no
-                    // bootstrap): the network learns to need the shield less.
-                    slot.extra = Some(Transition {
+                    // The choice is filed as if it had ended the episode with the penalty
+                    // (no bootstrap): the network learns to need the shield less.
+                    penalised = Some(Transition {
                         obs: slot.obs,
                         next_obs: slot.obs,
                         reward: -cfg.shield_penalty * cfg.reward_scale,
@@ -401,6 +404,10 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
                         action: action as u8,
                     });
                 }
+                // With every action blocked, the priorities all tie at 1 and `choose` takes
+                // the best-scoring action: the ground truth has no degrees of occupancy to
+                // find the deployed shield's least bad sweep by. That choice still counts
+                // as replaced (and is penalised).
                 let q = scores.unwrap_or_else(|| shared.online.forward(&slot.obs));
                 let priority =
                     std::array::from_fn(|a| f32::from(u8::from(blocked & (1 << a) != 0)));
@@ -412,7 +419,7 @@ fn phase_a(cfg: &DqnConfig, shared: &Shared, half: &mut Half) {
         slot.out.clear();
         let filed = (slot.obs, action as u8, reward);
         slot.nstep.push(filed, &step.obs, step.done, &mut slot.out);
-        if let Some(t) = slot.extra.take() {
+        if let Some(t) = penalised {
             // after the step's own transitions, in the same order on one or two threads
             slot.out.push(t);
         }
@@ -739,7 +746,6 @@ impl Algorithm for Dqn<'_> {
             nstep,
             stepped: false,
             finished: None,
-            extra: None,
         });
     }
 

@@ -158,7 +158,7 @@ pub struct Args {
     /// DQN: the trainer's shield replaces a choice whose trajectory would meet an obstacle (the simulator's ground truth), as the deployed shield does: off, explore (random choices only) or all.
     #[arg(long, value_enum, default_value = "off")]
     pub train_shield: TrainShieldArg,
-    /// DQN: how far ahead the trainer's shield looks, seconds.
+    /// DQN: how far ahead the trainer's shield looks, seconds (0.1 to 10, in steps of 0.1 s).
     #[arg(long, default_value_t = sim::trajectory::HORIZON_S)]
     pub train_shield_horizon: f32,
     /// DQN: a choice the trainer's shield replaces is also filed as a terminal transition with this penalty (200 is a collision's; 0: not filed).
