@@ -246,11 +246,15 @@ impl World {
 
     /// The robot's footprint rectangle at its true pose.
     pub fn footprint(&self) -> Rect {
-        let p = self.base.pose;
+        self.footprint_at(self.base.pose)
+    }
+
+    /// The robot's footprint rectangle at `pose`.
+    fn footprint_at(&self, pose: Pose2) -> Rect {
         Rect {
-            center: p.position(),
+            center: pose.position(),
             size: Vec2::new(self.scenario.robot.length, self.scenario.robot.width),
-            yaw: p.theta,
+            yaw: pose.theta,
         }
     }
 
@@ -373,9 +377,7 @@ impl World {
 
     /// [`Self::blocked_actions`] without its shortcut: every action's samples are tested.
     fn swept_contacts(&self, trajectories: &Trajectories, stride: usize) -> u32 {
-        let robot = &self.scenario.robot;
         let pose = self.base.pose;
-        let size = Vec2::new(robot.length, robot.width);
         let stride = stride.max(1);
         let mut blocked = 0;
         for a in 0..N_ACTIONS {
@@ -385,12 +387,7 @@ impl World {
                 .enumerate()
                 .filter(|(k, _)| (k + 1) % stride == 0 || k + 1 == samples.len())
                 .any(|(_, &s)| {
-                    let p = Trajectories::to_world(pose, s);
-                    let body = Rect {
-                        center: p.position(),
-                        size,
-                        yaw: p.theta,
-                    };
+                    let body = self.footprint_at(Trajectories::to_world(pose, s));
                     self.map.collides(&body)
                         || self
                             .people

@@ -72,7 +72,7 @@ pub const MAX_N_STEP: usize = 16;
 
 /// Which of the learner's choices the trainer's shield may replace (see
 /// [`DqnConfig::shield`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum TrainShield {
     /// None: the network learns without a shield (the deployed shield is still on in
     /// validation and evaluation).

@@ -40,23 +40,6 @@ pub enum ShapingArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TrainShieldArg {
-    Off,
-    Explore,
-    All,
-}
-
-impl From<TrainShieldArg> for crate::dqn::TrainShield {
-    fn from(s: TrainShieldArg) -> Self {
-        match s {
-            TrainShieldArg::Off => Self::Off,
-            TrainShieldArg::Explore => Self::Explore,
-            TrainShieldArg::All => Self::All,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LossArg {
     Huber,
     Mse,
@@ -157,7 +140,7 @@ pub struct Args {
     pub no_double: bool,
     /// DQN: the trainer's shield replaces a choice whose trajectory would meet an obstacle (the simulator's ground truth), as the deployed shield does: off, explore (random choices only) or all.
     #[arg(long, value_enum, default_value = "off")]
-    pub train_shield: TrainShieldArg,
+    pub train_shield: crate::dqn::TrainShield,
     /// DQN: how far ahead the trainer's shield looks, seconds (0.1 to 10, in steps of 0.1 s).
     #[arg(long, default_value_t = sim::trajectory::HORIZON_S)]
     pub train_shield_horizon: f32,

@@ -180,7 +180,7 @@ pub fn run(args: &Args, stop: &AtomicBool) -> Result<(), TrainError> {
                 n_step: args.n_step,
                 lr_final: args.lr_final,
                 average: args.average,
-                shield: args.train_shield.into(),
+                shield: args.train_shield,
                 shield_horizon_s: args.train_shield_horizon,
                 shield_penalty: args.train_shield_penalty,
                 ..dqn::DqnConfig::default()
